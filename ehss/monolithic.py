@@ -1,0 +1,58 @@
+"""The closed loop of the plant core and a controller core in one plain Python loop (no FMI).
+
+It is the reference the co-simulation must equal bit for bit, and the baseline of the
+performance benchmark. Timing is the sampled-data semantics of DESIGN.md, in Gauss-Seidel order:
+at t_k = k h (snapped to the FMUs' 1 ns grid) the controller samples theta(t_k), p_L(t_k) and returns u_k; the plant then
+integrates [t_k, t_k + h] with u_k held. Row k of the record holds the values at t_k.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from fmu_support.timegrid import snapped_interval
+from plant_fmu.model import EhssPlant
+
+
+class ControllerCore(Protocol):
+    def step(self, t: float, theta: float, p_L: float) -> float: ...
+
+    def diagnostics(self) -> dict[str, float]: ...
+
+
+def run_closed_loop(
+    plant: EhssPlant,
+    controller: ControllerCore,
+    stop_time: float,
+    step: float = 1e-3,
+    order: str = "gs",
+) -> dict[str, np.ndarray]:
+    """Run plant and controller for round(stop_time / step) steps; returns recorded columns.
+
+    ``order`` "gs" is Gauss-Seidel (no loop delay); "jacobi" feeds the plant the controller's
+    previous output (one step of delay, as libcosim and ecos do), with u = 0 before the first.
+    """
+    if order not in ("gs", "jacobi"):
+        raise ValueError(f"order must be 'gs' or 'jacobi', not {order!r}")
+    n = round(stop_time / step)
+    rows: dict[str, list[float]] = {"time": [], "theta": [], "omega": [], "p_L": [], "u": []}
+    u_held = 0.0
+    for k in range(n):
+        t, h = snapped_interval(k * step, step)  # exactly what the FMUs compute
+        theta, omega, p_L = plant.theta, plant.omega, plant.p_L
+        u = controller.step(t, theta, p_L)
+        rows["time"].append(t)
+        rows["theta"].append(theta)
+        rows["omega"].append(omega)
+        rows["p_L"].append(p_L)
+        rows["u"].append(u)
+        for name, value in controller.diagnostics().items():
+            rows.setdefault(name, []).append(value)
+        if order == "gs":
+            u_held = u
+        plant.step(t, h, u_held)
+        if order == "jacobi":
+            u_held = u
+    return {name: np.asarray(values) for name, values in rows.items()}

@@ -1,0 +1,178 @@
+"""The electro-hydraulic rotary actuator, eqs. (1)-(10) of the paper, with its true nonlinearities.
+
+State: angular position theta [rad], velocity omega [rad/s] and load pressure p_L [Pa]. The load
+pressure is the physical state; x3 = D_m p_L / J of eq. (11) is only formed by the controllers
+(docs/deviations.md, "Plant").
+
+    theta' = omega                                                               (1)
+    J omega' = D_m p_L - tau_f(omega) + J d1(t)                           (1), (2), (3), (11)
+    (V_t / 4 beta_e) p_L' = -D_m omega - q_L(p_L) + Q_L(u, p_L) + (V_t / 4 beta_e)(J/D_m) d2(t)
+                                                                          (6), (7), (8)-(9), (11)
+
+with tau_f = B omega + (tau_c0 + tau_s0 exp(-|omega|/omega_s)) sgn(omega) (3) (or tanh(c_f omega),
+eq. (4), when c_f > 0), q_L = c_1 p_L^2 + c_2 p_L + c_3 (7), Q_L = k_t u sqrt(P_s - sgn(u) p_L)
+(8)-(10) with u saturated at +-u_max, and the injected d1(t) = d1_amplitude sin(d_frequency t),
+d2(t) = d2_amplitude sin(d_frequency t) (61) added to the omega' and x3' equations of (11).
+
+The sgn friction is a set-valued law at omega = 0: the plant switches between slip (omega != 0,
+friction sign fixed) and stick (omega = 0 held while the driving torque D_m p_L + J d1 stays within
+the static friction tau_c0 + tau_s0). Each mode has a smooth right-hand side; the switching times
+are located by root finding, so an embedded Runge-Kutta method keeps its order (plant_fmu/
+integrator.py). Pressure bounds: |p_L| <= P_s, the physical limit of two chambers each between 0
+and P_s; the valve's square root is taken of max(0, P_s - sgn(u) p_L) and p_L' is cut to zero
+when p_L sits on a bound and would leave it (the relief/cavitation limit), see docs/model.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+from fmu_support.params import check, defaults
+from plant_fmu.integrator import DormandPrince
+from plant_fmu.parameters import PLANT_PARAMETERS
+
+STICK = 0  # friction mode: omega = 0 held by static friction; +1 / -1: slipping with that sign
+
+
+class EhssPlant:
+    """The plant core: ``step(t, h, u)`` advances theta, omega, p_L over [t, t + h] with u held."""
+
+    def __init__(self, **overrides: float) -> None:
+        unknown = set(overrides) - {p.name for p in PLANT_PARAMETERS}
+        if unknown:
+            raise ValueError(f"unknown plant parameter(s): {', '.join(sorted(unknown))}")
+        values = defaults(PLANT_PARAMETERS) | overrides
+        errors = check(PLANT_PARAMETERS, values)
+        if abs(float(values["p_L0"])) > float(values["P_s"]):
+            errors.append(
+                f"parameter p_L0 = {values['p_L0']!r} Pa is outside [-P_s, P_s] with "
+                f"P_s = {values['P_s']!r} Pa"
+            )
+        if errors:
+            raise ValueError("; ".join(errors))
+        self.params = {k: float(v) for k, v in values.items()}
+        p = self.params
+        self._inv_J = 1.0 / p["J"]
+        self._hyd = 4.0 * p["beta_e"] / p["V_t"]  # 4 beta_e / V_t, eq. (6)
+        self._d2_to_pressure = p["J"] / p["D_m"]  # x3' = (D_m/J) p_L', so p_L' += (J/D_m) d2
+        self._static_friction = p["tau_c0"] + p["tau_s0"]
+        self._smooth = p["c_f"] > 0.0
+        rtol = p["rel_tol"]
+        # absolute tolerances: rtol times a nominal size of each state (1 rad, 1 rad/s, P_s)
+        self._solver = DormandPrince(rtol, (rtol, rtol, rtol * p["P_s"]))
+        self.reset()
+
+    def reset(self) -> None:
+        """Return to the initial state given by theta0, omega0, p_L0."""
+        p = self.params
+        self.theta = p["theta0"]
+        self.omega = p["omega0"]
+        self.p_L = p["p_L0"]
+        self.mode = 1 if self.omega > 0.0 else -1 if self.omega < 0.0 else None
+        self.h_internal = 1e-4  # last accepted internal step [s]; the solver's memory
+
+    # -- physics -----------------------------------------------------------------------------
+
+    def disturbances(self, t: float) -> tuple[float, float]:
+        """Eq. (61): d1(t) [rad/s2] and d2(t) [rad/s3]."""
+        s = math.sin(self.params["d_frequency"] * t)
+        return self.params["d1_amplitude"] * s, self.params["d2_amplitude"] * s
+
+    def saturate(self, u: float) -> float:
+        """The servo valve's input limit |u| <= u_max; out-of-range inputs are clipped."""
+        u_max = self.params["u_max"]
+        return u_max if u > u_max else -u_max if u < -u_max else u
+
+    def driving_torque(self, t: float, p_L: float) -> float:
+        """Torque on the load at omega = 0 other than friction: D_m p_L + J d1(t), eqs. (1)-(2)."""
+        return self.params["D_m"] * p_L + self.params["J"] * self.disturbances(t)[0]
+
+    def pressure_rate(self, t: float, omega: float, p_L: float, u: float) -> float:
+        """Eqs. (6)-(9) with d2 of (61): dp_L/dt [Pa/s], held inside |p_L| <= P_s."""
+        p = self.params
+        leak = (p["c_1"] * p_L + p["c_2"]) * p_L + p["c_3"]  # eq. (7)
+        if u > 0.0:
+            flow = p["k_t"] * u * math.sqrt(max(0.0, p["P_s"] - p_L))  # eqs. (8)-(9)
+        elif u < 0.0:
+            flow = p["k_t"] * u * math.sqrt(max(0.0, p["P_s"] + p_L))
+        else:
+            flow = 0.0
+        d2 = p["d2_amplitude"] * math.sin(p["d_frequency"] * t)
+        rate = self._hyd * (-p["D_m"] * omega - leak + flow) + self._d2_to_pressure * d2
+        if (p_L >= p["P_s"] and rate > 0.0) or (p_L <= -p["P_s"] and rate < 0.0):
+            return 0.0
+        return rate
+
+    def friction(self, omega: float, mode: int | None) -> float:
+        """Eq. (3) in slip mode ``mode`` = +-1, or eq. (4) with tanh(c_f omega) when c_f > 0.
+
+        In slip mode the sign is the mode's, and exp(-mode omega / omega_s) extends the branch
+        smoothly a little past omega = 0, where the integrator locates the switch.
+        """
+        p = self.params
+        if self._smooth:
+            stribeck = math.exp(-abs(omega) / p["omega_s"])
+            return p["B"] * omega + (p["tau_c0"] + p["tau_s0"] * stribeck) * math.tanh(
+                p["c_f"] * omega
+            )
+        stribeck = math.exp(min(-mode * omega / p["omega_s"], 50.0))
+        return p["B"] * omega + mode * (p["tau_c0"] + p["tau_s0"] * stribeck)
+
+    def derivative(
+        self, t: float, theta: float, omega: float, p_L: float, u: float, mode: int | None
+    ) -> tuple[float, float, float]:
+        """The state derivative of the module docstring in friction mode ``mode``."""
+        dp = self.pressure_rate(t, omega, p_L, u)
+        if mode == STICK:
+            return 0.0, 0.0, dp
+        p = self.params
+        d1 = p["d1_amplitude"] * math.sin(p["d_frequency"] * t)
+        domega = (p["D_m"] * p_L - self.friction(omega, mode)) * self._inv_J + d1
+        return omega, domega, dp
+
+    def mode_at_rest(self, t: float, p_L: float) -> int:
+        """At omega = 0: stick while |D_m p_L + J d1| <= tau_c0 + tau_s0, else slip its way."""
+        torque = self.driving_torque(t, p_L)
+        if abs(torque) <= self._static_friction:
+            return STICK
+        return 1 if torque > 0.0 else -1
+
+    # -- time stepping ------------------------------------------------------------------------
+
+    def step(self, t: float, h: float, u: float) -> None:
+        """Advance the state over [t, t + h] with the valve input u held (saturated)."""
+        u = self.saturate(u)
+        if self._smooth:
+            self.mode = 1  # unused by eq. (4)
+        elif self.mode is None or (self.mode != STICK and self.omega == 0.0):
+            self.mode = self.mode_at_rest(t, self.p_L)
+        state = (self.theta, self.omega, self.p_L)
+        state, self.mode, self.h_internal = self._solver.integrate(
+            self, t, t + h, state, u, self.mode, self.h_internal
+        )
+        ps = self.params["P_s"]
+        self.theta, self.omega = state[0], state[1]
+        self.p_L = min(ps, max(-ps, state[2]))
+
+    def switching_function(self, t: float, state: tuple[float, float, float], mode: int) -> float:
+        """Positive while mode ``mode`` is valid, crossing zero at its end.
+
+        Slip with sign s ends when s omega reaches 0; stick ends when the driving torque
+        leaves the static friction band. Not used for the smooth friction of eq. (4).
+        """
+        if self._smooth:
+            return 1.0
+        if mode == STICK:
+            return self._static_friction - abs(self.driving_torque(t, state[2]))
+        return mode * state[1]
+
+    def next_mode(self, t: float, state: tuple[float, float, float], mode: int) -> tuple:
+        """The state and mode just after a switch found by the integrator."""
+        if mode == STICK:
+            torque = self.driving_torque(t, state[2])
+            return state, 1 if torque > 0.0 else -1
+        at_rest = (state[0], 0.0, state[2])  # slip ended: velocity reached zero
+        new_mode = self.mode_at_rest(t, state[2])
+        if new_mode == mode:  # still pushed the same way: no reversal, keep slipping
+            return at_rest, mode
+        return at_rest, new_mode
