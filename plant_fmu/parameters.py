@@ -31,7 +31,7 @@ PLANT_PARAMETERS: tuple[Param, ...] = (
         "c_f",
         "s/rad",
         0.0,
-        "friction smoothing: 0 is the true sgn friction of eq. (3), > 0 uses tanh(c_f omega), eq. (4)",
+        "friction smoothing: 0 is the sgn friction of eq. (3), > 0 uses tanh(c_f omega), eq. (4)",
     ),
     Param("d1_amplitude", "d_1", "rad/s2", 1.5e3, "amplitude of the injected d1(t), eq. (61)"),
     Param("d2_amplitude", "d_2", "rad/s3", 1e6, "amplitude of the injected d2(t), eq. (61)"),
