@@ -27,6 +27,7 @@ class Param:
     upper: float = math.inf
     lower_open: bool = False
     upper_open: bool = False
+    integer: bool = False  # a structural count (FMI Integer), e.g. the number of RBF nodes
 
     def domain_error(self, value: Any) -> str | None:
         """Return a sentence naming the parameter if ``value`` is outside its domain."""
@@ -36,6 +37,8 @@ class Param:
             return f"parameter {self.name} = {value!r} is not a number"
         if not math.isfinite(v):
             return f"parameter {self.name} = {v!r} is not finite"
+        if self.integer and v != int(v):
+            return f"parameter {self.name} = {v!r} is not a whole number"
         too_low = v <= self.lower if self.lower_open else v < self.lower
         too_high = v >= self.upper if self.upper_open else v > self.upper
         if too_low or too_high:
