@@ -42,8 +42,8 @@ class Param:
         too_low = v <= self.lower if self.lower_open else v < self.lower
         too_high = v >= self.upper if self.upper_open else v > self.upper
         if too_low or too_high:
-            lo = "(" if self.lower_open else "["
-            hi = ")" if self.upper_open else "]"
+            lo = "(" if self.lower_open or math.isinf(self.lower) else "["
+            hi = ")" if self.upper_open or math.isinf(self.upper) else "]"
             return (
                 f"parameter {self.name} = {v!r} {self.unit} is outside its domain "
                 f"{lo}{self.lower:g}, {self.upper:g}{hi}"

@@ -1,0 +1,332 @@
+"""FMI plumbing shared by every slave of this project, written once (as the Reference-FMUs'
+``src/``): variables registered from a parameter table with units and descriptions, call-sequence
+checks, error reporting with a logged sentence naming the variable, snapped communication times,
+and FMU state that includes the core's hidden numpy state.
+
+A slave subclasses ``TableSlave``, sets PARAMETERS / INPUTS / OUTPUTS, and implements
+``make_core(params)``, ``advance(t, h)`` and ``publish()``. It never raises into pythonfmu: a
+Python exception there is fmi2Fatal and frees the instance, so every entry point catches, logs
+the error and reports fmi2Error through the status shim (fmu_support/status_shim.c).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+from pythonfmu import Fmi2Slave, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+
+from fmu_support import state as state_codec
+from fmu_support.model_description import complete_model_description
+from fmu_support.params import Param
+from fmu_support.timegrid import snap
+
+_NS = 1_000_000_000
+
+# pythonfmu's binary (findClass) releases a borrowed reference to the entry module's globals at
+# every fmi2Instantiate; without one reference added per instance the dict is freed after a
+# few instantiations and the next one crashes the host. Each instance adds the reference back.
+_KEEPALIVE: list[Any] = []
+
+
+@dataclass(frozen=True)
+class Signal:
+    """An input or output variable."""
+
+    name: str
+    unit: str
+    description: str
+    start: float = 0.0
+
+
+class FmuError(Exception):
+    """A condition that makes the current FMI call return fmi2Error, with its message."""
+
+
+def _shim_reporter(resources: str | None, model_identifier: str) -> Callable[[int], None]:
+    """``ehss_report_status`` of this FMU's status shim, or a no-op where there is none."""
+    if not resources or not sys.platform.startswith("linux"):
+        return lambda status: None
+    path = Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so"
+    try:
+        report = ctypes.CDLL(os.fspath(path)).ehss_report_status
+    except (OSError, AttributeError):
+        return lambda status: None
+    report.argtypes = [ctypes.c_int]
+    report.restype = None
+    return report
+
+
+class TableSlave(Fmi2Slave):
+    """A co-simulation slave over a numerical core, its variables declared by tables."""
+
+    PARAMETERS: ClassVar[tuple[Param, ...]] = ()
+    INPUTS: ClassVar[tuple[Signal, ...]] = ()
+    OUTPUTS: ClassVar[tuple[Signal, ...]] = ()
+    MODEL_IDENTIFIER: ClassVar[str] = ""
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        entry_module = sys.modules.get(type(self).__module__)
+        if entry_module is not None:
+            _KEEPALIVE.append(vars(entry_module))
+        self.modelName = self.MODEL_IDENTIFIER or type(self).__name__
+        self.author = "ehss-cosim"
+        self.license = "MIT"
+        self.version = "0.1.0"
+        self._units: dict[str, str] = {}
+        self._parameter_names = {p.name for p in self.PARAMETERS}
+        self._report = _shim_reporter(self.resources, self.modelName)
+        for p in self.PARAMETERS:
+            kind = Integer if p.integer else Real
+            setattr(self, p.name, int(p.default) if p.integer else float(p.default))
+            self._register(
+                kind(
+                    p.name,
+                    causality=Fmi2Causality.parameter,
+                    variability=Fmi2Variability.fixed,
+                    initial=Fmi2Initial.exact,
+                    description=f"{p.description} [{p.symbol}]",
+                ),
+                p.unit,
+            )
+        for s in self.INPUTS:
+            setattr(self, s.name, float(s.start))
+            self._register(
+                Real(
+                    s.name,
+                    causality=Fmi2Causality.input,
+                    variability=Fmi2Variability.continuous,
+                    description=s.description,
+                ),
+                s.unit,
+            )
+        for s in self.OUTPUTS:
+            setattr(self, s.name, float(s.start))
+            self._register(
+                Real(
+                    s.name,
+                    causality=Fmi2Causality.output,
+                    variability=Fmi2Variability.continuous,
+                    initial=Fmi2Initial.calculated,
+                    description=s.description,
+                ),
+                s.unit,
+            )
+        self._phase = "instantiated"
+        self._rejected: dict[str, str] = {}  # parameter -> why its last setting was refused
+        self._next_ns: int | None = None
+        self.core: Any = None
+
+    def _register(self, var: Any, unit: str) -> None:
+        self.register_variable(var)
+        self._units[var.name] = unit
+
+    # -- what a slave implements ---------------------------------------------------------
+
+    def make_core(self, params: dict[str, float]) -> Any:
+        """Build the numerical core from the parameter values (raise ValueError if invalid)."""
+        raise NotImplementedError
+
+    def advance(self, t: float, h: float) -> None:
+        """Advance the core over the snapped step [t, t + h] from the current inputs."""
+        raise NotImplementedError
+
+    def publish(self) -> None:
+        """Copy the core's outputs into the output attributes."""
+        raise NotImplementedError
+
+    # -- model description ---------------------------------------------------------------
+
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Any:
+        root = super().to_xml(model_options or {})
+        return complete_model_description(root, self._units)
+
+    # -- errors ----------------------------------------------------------------------------
+
+    def _fail(self, message: str, status: Fmi2Status = Fmi2Status.error) -> None:
+        self.log(message, status)
+        self._report(int(status))
+
+    def _guarded(self, what: str, action: Callable[[], Any], default: Any = None) -> Any:
+        try:
+            return action()
+        except FmuError as err:
+            self._fail(f"{what}: {err}")
+        except Exception as err:  # never let an exception reach pythonfmu (fmi2Fatal)
+            self._fail(f"{what}: unexpected {type(err).__name__}: {err}")
+        return default
+
+    # -- FMI entry points -------------------------------------------------------------------
+
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: Any) -> None:
+        def run() -> None:
+            if self._phase != "instantiated":
+                raise FmuError("fmi2SetupExperiment is only allowed before initialization")
+            if not math.isfinite(start_time):
+                raise FmuError(f"startTime = {start_time!r} is not finite")
+            self._next_ns = round(start_time * _NS)
+
+        self._guarded("fmi2SetupExperiment", run)
+
+    def enter_initialization_mode(self) -> None:
+        def run() -> None:
+            if self._phase != "instantiated":
+                raise FmuError("fmi2EnterInitializationMode called twice (Illegal call sequence)")
+            self._phase = "initialization"
+
+        self._guarded("fmi2EnterInitializationMode", run)
+
+    def exit_initialization_mode(self) -> None:
+        def run() -> None:
+            if self._phase != "initialization":
+                raise FmuError(
+                    "fmi2ExitInitializationMode without fmi2EnterInitializationMode "
+                    "(Illegal call sequence)"
+                )
+            if self._rejected:
+                raise FmuError("; ".join(self._rejected.values()))
+            params = {p.name: getattr(self, p.name) for p in self.PARAMETERS}
+            try:
+                self.core = self.make_core(params)
+            except ValueError as err:
+                raise FmuError(str(err)) from err
+            self._check_inputs()
+            self.publish()
+            self._phase = "initialized"
+
+        self._guarded("fmi2ExitInitializationMode", run)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        def run() -> bool:
+            if self._phase != "initialized":
+                raise FmuError(
+                    f"fmi2DoStep in phase '{self._phase}': initialize first (Illegal call sequence)"
+                )
+            if not (math.isfinite(step_size) and step_size > 0.0):
+                raise FmuError(f"communicationStepSize = {step_size!r} must be > 0 and finite")
+            if not math.isfinite(current_time):
+                raise FmuError(f"currentCommunicationPoint = {current_time!r} is not finite")
+            start_ns = round(current_time * _NS)
+            if self._next_ns is not None and start_ns != self._next_ns:
+                raise FmuError(
+                    f"currentCommunicationPoint = {current_time!r} s is not the end of the "
+                    f"last step ({self._next_ns / _NS!r} s)"
+                )
+            self._check_inputs()
+            t0 = snap(current_time)
+            end_ns = round((current_time + step_size) * _NS)
+            self.advance(t0, end_ns / _NS - t0)
+            self.publish()
+            self._next_ns = end_ns
+            return True
+
+        return bool(self._guarded("fmi2DoStep", run, default=False))
+
+    def terminate(self) -> None:
+        self._phase = "terminated"
+
+    def _check_inputs(self) -> None:
+        for s in self.INPUTS:
+            value = getattr(self, s.name)
+            if not math.isfinite(value):
+                raise FmuError(f"input {s.name} = {value!r} {s.unit} is not finite")
+
+    # -- variable access ----------------------------------------------------------------------
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._guarded("fmi2SetReal", lambda: self._set(vrs, values, Real))
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._guarded("fmi2SetInteger", lambda: self._set(vrs, values, Integer))
+
+    def _set(self, vrs: list[int], values: list[Any], kind: type) -> None:
+        for vr, value in zip(vrs, values):
+            var = self.vars.get(vr)
+            if not isinstance(var, kind):
+                raise FmuError(f"no {kind.__name__} variable has valueReference {vr}")
+            if var.name in self._parameter_names:
+                if self._phase not in ("instantiated", "initialization"):
+                    raise FmuError(
+                        f"parameter {var.name} is fixed: it cannot be set after initialization"
+                    )
+                param = next(p for p in self.PARAMETERS if p.name == var.name)
+                message = param.domain_error(value)
+                if message:
+                    self._rejected[var.name] = message
+                    raise FmuError(message)
+                self._rejected.pop(var.name, None)
+            elif kind is Real and not math.isfinite(value):
+                raise FmuError(f"input {var.name} = {value!r} is not finite")
+            var.setter(value)
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        def run() -> list[float]:
+            out = []
+            for vr in vrs:
+                var = self.vars.get(vr)
+                if not isinstance(var, Real):
+                    raise FmuError(f"no Real variable has valueReference {vr}")
+                out.append(float(var.getter()))
+            return out
+
+        return self._guarded("fmi2GetReal", run, default=[math.nan] * len(vrs))
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        def run() -> list[int]:
+            out = []
+            for vr in vrs:
+                var = self.vars.get(vr)
+                if not isinstance(var, Integer):
+                    raise FmuError(f"no Integer variable has valueReference {vr}")
+                out.append(int(var.getter()))
+            return out
+
+        return self._guarded("fmi2GetInteger", run, default=[0] * len(vrs))
+
+    # -- FMU state: the registered variables and everything hidden in the core ----------------
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {
+            "variables": {v.name: v.getter() for v in self.vars.values()},
+            "phase": self._phase,
+            "next_ns": self._next_ns,
+            "core": state_codec.capture(self.core),
+        }
+
+    def _set_fmu_state(self, saved: dict[str, Any]) -> None:
+        def run() -> None:
+            if not isinstance(saved, dict) or "error" in saved:
+                reason = saved.get("error") if isinstance(saved, dict) else "not a state"
+                raise FmuError(f"invalid FMU state: {reason}")
+            by_name = {v.name: v for v in self.vars.values()}
+            for name, value in saved["variables"].items():
+                by_name[name].setter(value)
+            self._phase = saved["phase"]
+            self._next_ns = saved["next_ns"]
+            self.core = state_codec.restore(saved["core"])
+
+        self._guarded("fmi2SetFMUstate", run)
+
+    @staticmethod
+    def _fmu_state_to_bytes(saved: dict[str, Any]) -> bytes:
+        try:
+            return state_codec.to_bytes(saved)
+        except Exception as err:  # static: no logger here; setting it back reports the error
+            return state_codec.to_bytes({"error": f"serialization failed: {err}"})
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
+        try:
+            return state_codec.from_bytes(data)
+        except Exception as err:
+            return {"error": str(err)}

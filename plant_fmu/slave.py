@@ -1,0 +1,39 @@
+"""The EhssPlant co-simulation slave: maps FMI variables onto the plant core (plant_fmu/model.py)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fmu_support.slave import Signal, TableSlave
+from plant_fmu.model import EhssPlant
+from plant_fmu.parameters import PLANT_PARAMETERS
+
+
+class EhssPlantSlave(TableSlave):
+    """Hydraulic rotary actuator, eqs. (1)-(10), with the injected disturbances (61)."""
+
+    MODEL_IDENTIFIER = "EhssPlant"
+    description = (
+        "Electro-hydraulic rotary actuator (eqs. (1)-(10)) with sgn/Stribeck friction, "
+        "sgn(x_v) valve flow, leakage, valve saturation and the disturbances of eq. (61)"
+    )
+    PARAMETERS = PLANT_PARAMETERS
+    INPUTS = (Signal("u", "V", "servo-valve input voltage; saturated at +-u_max"),)
+    OUTPUTS = (
+        Signal("theta", "rad", "angular position of the load"),
+        Signal(
+            "omega", "rad/s", "true angular velocity (for logging; controllers must not read it)"
+        ),
+        Signal("p_L", "Pa", "load pressure P_1 - P_2"),
+    )
+
+    def make_core(self, params: dict[str, float]) -> Any:
+        return EhssPlant(**params)
+
+    def advance(self, t: float, h: float) -> None:
+        self.core.step(t, h, self.u)
+
+    def publish(self) -> None:
+        self.theta = self.core.theta
+        self.omega = self.core.omega
+        self.p_L = self.core.p_L
