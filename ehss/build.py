@@ -29,7 +29,7 @@ class FmuSpec:
 
     model_identifier: str
     slave: str  # "package.module:Class"
-    packages: tuple[str, ...]
+    packages: tuple[str | Path, ...]  # package folders: names under the repo root, or paths
 
 
 FMUS: tuple[FmuSpec, ...] = (
@@ -104,9 +104,10 @@ def build_fmu(spec: FmuSpec, dest: Path, shim: Path) -> Path:
         folder = Path(tmp)
         script = _entry_script(spec, folder)
         packages = []
-        for name in spec.packages:
-            copy = folder / name
-            shutil.copytree(ROOT / name, copy, ignore=shutil.ignore_patterns("__pycache__", "*.c"))
+        for package in spec.packages:
+            source = ROOT / package  # an absolute path stays as it is
+            copy = folder / source.name
+            shutil.copytree(source, copy, ignore=shutil.ignore_patterns("__pycache__", "*.c"))
             packages.append(copy)
         sys.path.insert(0, str(folder))
         try:

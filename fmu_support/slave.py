@@ -250,7 +250,7 @@ class TableSlave(Fmi2Slave):
         self._guarded("fmi2SetInteger", lambda: self._set(vrs, values, Integer))
 
     def _set(self, vrs: list[int], values: list[Any], kind: type) -> None:
-        for vr, value in zip(vrs, values):
+        for vr, value in zip(vrs, values, strict=True):
             var = self.vars.get(vr)
             if not isinstance(var, kind):
                 raise FmuError(f"no {kind.__name__} variable has valueReference {vr}")

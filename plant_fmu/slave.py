@@ -1,4 +1,4 @@
-"""The EhssPlant co-simulation slave: maps FMI variables onto the plant core (plant_fmu/model.py)."""
+"""The EhssPlant co-simulation slave: FMI variables mapped onto the plant core (model.py)."""
 
 from __future__ import annotations
 
