@@ -23,10 +23,9 @@ from __future__ import annotations
 
 import math
 
+from controller_fmu.sampled import NS_PER_S, validated
 from controller_fmu.trajectories import Reference
-from fmu_support.params import Param, check, defaults, non_negative, positive
-
-NS_PER_S = 1_000_000_000
+from fmu_support.params import Param, non_negative, positive
 
 PID_PARAMETERS: tuple[Param, ...] = (
     non_negative("Kp", "K_p", "V/rad", 750.0, "proportional gain on e = x1d - theta, section 5.1"),
@@ -45,18 +44,6 @@ PID_PARAMETERS: tuple[Param, ...] = (
     Param("ref_amplitude", "A", "rad", math.pi / 8, "amplitude A of x1d, eqs. (65)-(66)"),
     Param("ref_frequency", "w", "rad/s", math.pi / 2, "angular frequency w of x1d, eqs. (65)-(66)"),
 )
-
-
-def validated(table: tuple[Param, ...], overrides: dict[str, float], kind: str) -> dict[str, float]:
-    """Defaults of ``table`` updated by ``overrides``; ValueError names unknown or bad values."""
-    unknown = set(overrides) - {p.name for p in table}
-    if unknown:
-        raise ValueError(f"unknown {kind} parameter(s): {', '.join(sorted(unknown))}")
-    values = defaults(table) | overrides
-    errors = check(table, values)
-    if errors:
-        raise ValueError("; ".join(errors))
-    return {k: float(v) for k, v in values.items()}
 
 
 class PidController:
