@@ -1,0 +1,59 @@
+"""The EhssPlant FMU: same trajectory as the core, clean model description, clear errors."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from fmpy.validation import validate_fmu
+
+from fmu_support.timegrid import snapped_interval
+from plant_fmu.model import EhssPlant
+from tests.fmi_helpers import instance
+
+H = 1e-3
+
+
+def u_test(t: float) -> float:
+    return 2.0 * math.sin(2.0 * math.pi * t)
+
+
+def test_model_description_validates_without_problems(fmu_dir: Path) -> None:
+    assert validate_fmu(str(fmu_dir / "EhssPlant.fmu")) == []
+
+
+def test_every_variable_has_unit_and_description(fmu_dir: Path) -> None:
+    with instance(fmu_dir / "EhssPlant.fmu") as plant:
+        for var in plant.md.modelVariables:
+            assert var.description, var.name
+            assert var.unit or var.type != "Real", var.name
+
+
+@pytest.mark.parametrize("c_f", [0.0, 100.0])
+def test_fmu_trajectory_equals_the_core_bit_for_bit(fmu_dir: Path, c_f: float) -> None:
+    core = EhssPlant(c_f=c_f)
+    with instance(fmu_dir / "EhssPlant.fmu") as fmu:
+        fmu.initialize(c_f=c_f)
+        for k in range(2000):
+            t = k * H
+            fmu.set(u=u_test(t))
+            fmu.fmu.doStep(t, H)
+            t0, h = snapped_interval(t, H)
+            core.step(t0, h, u_test(t))
+            assert fmu.get("theta", "omega", "p_L") == [core.theta, core.omega, core.p_L]
+
+
+@pytest.mark.parametrize("name, value", [("J", 0.0), ("J", -1.0), ("P_s", 0.0), ("V_t", -1e-4)])
+def test_bad_parameter_fails_with_fmi2error_naming_it(
+    fmu_dir: Path, name: str, value: float
+) -> None:
+    with instance(fmu_dir / "EhssPlant.fmu") as fmu:
+        fmu.fmu.setupExperiment(startTime=0.0)
+        fmu.fmu.enterInitializationMode()
+        with pytest.raises(Exception, match="status 3"):  # fmi2Error, not fatal
+            fmu.fmu.setReal([fmu.vr[name]], [value])
+        with pytest.raises(Exception, match="fmi2ExitInitializationMode failed with status 3"):
+            fmu.fmu.exitInitializationMode()
+        errors = [m for status, m in fmu.messages if status == 3]
+        assert errors and all(f"parameter {name} = " in m for m in errors)
