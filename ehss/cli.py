@@ -15,12 +15,23 @@ def _build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plot(args: argparse.Namespace) -> int:
+    from ehss.plots import plot_csv_columns
+
+    print(plot_csv_columns(args.csv, args.out))
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ehss", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     build = sub.add_parser("build", help="build every FMU (and SSP package) into fmus/")
     build.add_argument("--out", default="fmus", help="output folder (default: fmus)")
     build.set_defaults(run=_build)
+    plot = sub.add_parser("plot", help="plot a result CSV (e.g. from fmpy simulate) to a PNG")
+    plot.add_argument("csv", help="result CSV: first column time, quoted header")
+    plot.add_argument("--out", required=True, help="PNG file to write")
+    plot.set_defaults(run=_plot)
     return parser
 
 

@@ -9,9 +9,14 @@
  * ehss_report_status() (called from Python with ctypes, only when something is wrong). An
  * instance whose Python side died (fmi2Fatal) is not called again: every later call returns
  * fmi2Error, and freeing it does not touch the dead Python object.
+ *
+ * Logging: warnings and errors reach the host's logger whether or not it switched logging on
+ * (as in the Modelica Reference-FMUs); other messages only when it did. pythonfmu is always
+ * instantiated with logging on, and the shim filters.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,7 +28,23 @@
 typedef struct {
     fmi2Component inner;
     int dead;
+    int logging_on;                       /* what the host asked for */
+    fmi2CallbackFunctions host;           /* the host's callbacks */
+    fmi2CallbackFunctions to_pythonfmu;   /* ours, handed to pythonfmu */
 } Instance;
+
+static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                       fmi2String category, fmi2String message, ...) {
+    Instance *inst = (Instance *)env;
+    if (inst == NULL || inst->host.logger == NULL) return;
+    if (status < fmi2Warning && !inst->logging_on) return;
+    char text[4096];
+    va_list args;
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message ? message : "", args);
+    va_end(args);
+    inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
+}
 
 static void *real_lib = NULL;
 static __thread int *current_status = NULL;
@@ -94,12 +115,20 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
                               "status shim: cannot load the pythonfmu binary beside it");
         return NULL;
     }
-    fmi2Component inner = p_fmi2Instantiate(name, type, guid, resources, callbacks, visible,
-                                            loggingOn);
-    if (inner == NULL) return NULL;
+    if (callbacks == NULL) return NULL;
     Instance *inst = (Instance *)calloc(1, sizeof(Instance));
     if (inst == NULL) return NULL;
-    inst->inner = inner;
+    inst->logging_on = loggingOn;
+    inst->host = *callbacks;
+    inst->to_pythonfmu = *callbacks;
+    inst->to_pythonfmu.logger = filter_log;
+    inst->to_pythonfmu.componentEnvironment = inst;
+    inst->inner = p_fmi2Instantiate(name, type, guid, resources, &inst->to_pythonfmu, visible,
+                                    fmi2True);
+    if (inst->inner == NULL) {
+        free(inst);
+        return NULL;
+    }
     return inst;
 }
 
@@ -115,7 +144,9 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
                                       const fmi2String cats[]) {
-    FORWARD(fmi2SetDebugLogging, fmi2SetDebugLogging, on, n, cats)
+    if (c != NULL) ((Instance *)c)->logging_on = on;
+    fmi2Boolean always = fmi2True; /* pythonfmu keeps logging; filter_log applies `on` */
+    FORWARD(fmi2SetDebugLogging, fmi2SetDebugLogging, always, n, cats)
 }
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol,
                                       fmi2Real start, fmi2Boolean stopDefined, fmi2Real stop) {
