@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
+from ehss.fmu_instance import instance
 from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
-from tests.fmi_helpers import instance
 
 H = 1e-3
 

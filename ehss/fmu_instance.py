@@ -1,4 +1,5 @@
-"""Drive one FMU through fmpy's FMU2Slave with its log messages captured."""
+"""One FMU driven through fmpy's FMU2Slave with its log messages captured (tests, benchmarks,
+scripts; the master keeps its own hot-path loop)."""
 
 from __future__ import annotations
 
