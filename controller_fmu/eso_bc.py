@@ -80,7 +80,7 @@ ESO_BC_PARAMETERS: tuple[Param, ...] = (
         "c_f",
         "c_f",
         "s/rad",
-        7.0,
+        30.0,
         "friction smoothing tanh(c_f x2h) of the controller's own f10 (not the plant's c_f)",
     ),
     # interface: known plant constants, valve limit, reference
@@ -93,10 +93,21 @@ ESO_BC_PARAMETERS: tuple[Param, ...] = (
         "n_sub",
         "-",
         "1",
-        4.0,
+        16.0,
         "ESO sub-steps per sample (nonlinear terms held over each; linear part exact)",
         lower=1.0,
         upper=1000.0,
+        integer=True,
+    ),
+    Param(
+        "alpha_dot",
+        "-",
+        "1",
+        1.0,
+        "how alpha1', alpha2' are formed: 1 along the ESOs (60) with their injection terms, "
+        "0 along the nominal model only (x2' = x3 + f10 + d1h, d1h' = 0)",
+        lower=0.0,
+        upper=1.0,
         integer=True,
     ),
 )
@@ -119,6 +130,7 @@ class EsoBcController:
         self._leak_gain = self._x3_per_pa * hyd  # (D_m/J)(4 beta_e0/V_t0)
         self._g_gain = self._leak_gain * p["k_t0"]  # (D_m/J)(4 beta_e0 k_t0/V_t0)
         self._viscous = p["B0"] / p["J"]
+        self._alpha_dot_observer = p["alpha_dot"] == 1.0
         self.reset()
 
     def reset(self) -> None:
@@ -263,13 +275,18 @@ class EsoBcController:
         x1d, dx1d, ddx1d, dddx1d = self._ref.derivatives(t)
         x2h = self.x2_hat
         f10 = self.f10(x2h)
-        a2 = x3 + f10 + self.d1_hat  # estimated x2' along the nominal model
+        # innovation after the update through this sample (a-posteriori): zero for alpha_dot = 0
+        inn = (x1 - self.x1_hat) if self._alpha_dot_observer else 0.0
+        w1 = p["omega1"]
+        dx1 = x2h + 3.0 * w1 * inn  # x1h' of (60): the velocity alpha1 is differentiated with
+        a2 = x3 + f10 + self.d1_hat + 3.0 * w1 * w1 * inn  # x2h' of (60)
+        dd1 = w1 * w1 * w1 * inn  # d1h' of (60)
         z1 = x1 - x1d
         alpha1 = dx1d - k1 * z1
         z2 = x2h - alpha1
-        dalpha1 = ddx1d - k1 * (x2h - dx1d)
+        dalpha1 = ddx1d - k1 * (dx1 - dx1d)
         alpha2 = -f10 + dalpha1 - k2 * z2 - self.d1_hat
-        dalpha2 = -self.df10(x2h) * a2 + dddx1d - k1 * (a2 - ddx1d) - k2 * (a2 - dalpha1)
+        dalpha2 = -self.df10(x2h) * a2 + dddx1d - k1 * (a2 - ddx1d) - k2 * (a2 - dalpha1) - dd1
         z3 = x3 - alpha2
         numerator = -self.f20(x2h, x3) - self.d2_hat + dalpha2 - k3 * z3
         sign_u = 1.0 if numerator > 0.0 else -1.0 if numerator < 0.0 else 0.0
