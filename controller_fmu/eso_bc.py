@@ -24,11 +24,18 @@ Backstepping law (59), z1 = x1 - x1d, z2 = x2h - alpha1, z3 = x3 - alpha2:
     alpha2 = -f10(x2h) + alpha1' - k2 z2 - d1h
     u      = (-f20 - d2h + alpha2' - k3 z3) / g20
 
-The alpha-dots are formed along the nominal model, with the estimated acceleration
-a2 = x3 + f10(x2h) + d1h standing for x2' (no observer injection terms, d1h' taken as 0):
+The alpha-dots are the time derivatives of alpha1, alpha2 along the ESOs (60) themselves
+(``alpha_dot`` = 1): with the innovation i = x1 - x1h taken after the update through the
+current sample, x1' ~ x1h' = x2h + 3 w1 i, x2' ~ a2 = x2h' = x3 + f10(x2h) + d1h + 3 w1^2 i and
+d1' ~ d1h' = w1^3 i:
 
-    alpha1'  = x1d'' - k1 (x2h - x1d')
-    alpha2'  = -f10'(x2h) a2 + x1d''' - k1 (a2 - x1d'') - k2 (a2 - alpha1')
+    alpha1'  = x1d'' - k1 (x1h' - x1d')
+    alpha2'  = -f10'(x2h) a2 + x1d''' - k1 (a2 - x1d'') - k2 (a2 - alpha1') - d1h'
+
+``alpha_dot`` = 0 drops the injection terms (i = 0: the nominal-model derivative). The injection
+terms are what destabilises the loop when the innovation is the a-priori one of a predictor
+ESO (one sample old); with the current estimator here it is small and the derivative is exact,
+which halves mu_e (docs/deviations.md).
 
 sgn(u) in g20 is the sign of the numerator, g20 being positive for either sign.
 
@@ -38,7 +45,9 @@ F2 = g20 u - (D_m/J)(4 beta_e0/V_t0) q0. Between two samples the linear part is 
 exactly (matrix exponential): the measured x1, x3 are taken linear between their samples
 (first-order hold), u is the value the plant held, F1 and F2 are held over each of ``n_sub``
 sub-steps. The observer state at t therefore uses the sample at t (a current estimator), and
-u(t) is computed from it.
+u(t) is computed from it. Holding F1 is explicit in the friction, whose largest slope is
+(tau_c0 + tau_s0) c_f / J: the defaults c_f = 30 s/rad, n_sub = 16 keep that slope times the
+sub-step at 0.70 (< 1); a larger c_f needs proportionally more sub-steps.
 
 Sampled-data timing: ``step(t, theta, p_L)`` samples at t, works out the elapsed time from the
 previous call (rounded to whole nanoseconds; the discretisation is recomputed when it changes),
