@@ -32,8 +32,13 @@ class FmuSpec:
     packages: tuple[str | Path, ...]  # package folders: names under the repo root, or paths
 
 
+CONTROLLER_PACKAGES = ("fmu_support", "controller_fmu")
 FMUS: tuple[FmuSpec, ...] = (
     FmuSpec("EhssPlant", "plant_fmu.slave:EhssPlantSlave", ("fmu_support", "plant_fmu")),
+    FmuSpec("ArcController", "controller_fmu.slaves:ArcControllerSlave", CONTROLLER_PACKAGES),
+    FmuSpec("RbfSmcController", "controller_fmu.slaves:RbfSmcControllerSlave", CONTROLLER_PACKAGES),
+    FmuSpec("EsoBcController", "controller_fmu.slaves:EsoBcControllerSlave", CONTROLLER_PACKAGES),
+    FmuSpec("PidController", "controller_fmu.slaves:PidControllerSlave", CONTROLLER_PACKAGES),
 )
 
 

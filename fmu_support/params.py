@@ -6,7 +6,7 @@ Imports the standard library only, so that it can be bundled into every FMU's re
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 
@@ -75,3 +75,13 @@ def check(table: tuple[Param, ...], values: dict[str, float]) -> list[str]:
             if message:
                 errors.append(message)
     return errors
+
+
+def with_defaults(table: tuple[Param, ...], overrides: dict[str, float]) -> tuple[Param, ...]:
+    """``table`` with some defaults replaced (a configuration of the same model)."""
+    unknown = set(overrides) - {p.name for p in table}
+    if unknown:
+        raise KeyError(f"not in the table: {', '.join(sorted(unknown))}")
+    return tuple(
+        replace(p, default=float(overrides[p.name])) if p.name in overrides else p for p in table
+    )

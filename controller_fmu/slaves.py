@@ -1,0 +1,101 @@
+"""The controller co-simulation slaves: one thin slave per controller core, one base for all.
+
+Sampled-data semantics (DESIGN.md): in doStep(t, h) a controller samples theta and p_L at t,
+advances its internal states to t and outputs u(t), which the plant holds over [t, t + h].
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from controller_fmu.arc import ArcController, RbfSmcController
+from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
+from controller_fmu.eso_bc import ESO_BC_PARAMETERS, EsoBcController
+from controller_fmu.pid import PID_PARAMETERS, PidController
+from fmu_support.params import with_defaults
+from fmu_support.slave import Signal, TableSlave
+
+RBF_SMC_PARAMETERS = with_defaults(ARC_PARAMETERS, RBF_SMC)
+
+MEASUREMENTS = (
+    Signal("theta", "rad", "measured angular position of the load"),
+    Signal("p_L", "Pa", "measured load pressure P_1 - P_2"),
+)
+CONTROL = Signal("u", "V", "servo-valve command u(t), held by the plant over [t, t + h]")
+THETA_REF = Signal("theta_ref", "rad", "reference x1d(t), eqs. (65)-(66)")
+E1 = Signal("e1", "rad", "tracking error e1 = theta - x1d, eq. (13)")
+OMEGA_EST = Signal("omega_est", "rad/s", "estimated angular velocity")
+SIGMA = Signal("sigma", "rad/s2", "auxiliary sliding variable sigma = s' + k s, eqs. (15), (44)")
+D1_HAT = Signal("d1_hat", "rad/s2", "estimate of the mismatched disturbance d1")
+D2_HAT = Signal("d2_hat", "rad/s3", "estimate of the matched disturbance d2")
+WEIGHT_NORMS = tuple(
+    Signal(f"W_{name}_norm", "1", f"Euclidean norm of the {name} network's weights, Fig. 6")
+    for name in ("f1", "df1", "f2", "g2", "G1", "G2")
+)
+
+
+class ControllerSlave(TableSlave):
+    """Maps theta, p_L -> u and the diagnostic outputs onto a controller core."""
+
+    CORE: ClassVar[type]
+    INPUTS = MEASUREMENTS
+    DIAGNOSTICS: ClassVar[tuple[Signal, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.DIAGNOSTICS:
+            cls.OUTPUTS = (CONTROL, *cls.DIAGNOSTICS)
+
+    def make_core(self, params: dict[str, float]) -> Any:
+        return self.CORE(**params)
+
+    def advance(self, t: float, h: float) -> None:
+        self.u = self.core.step(t, self.theta, self.p_L)
+
+    def publish(self) -> None:
+        values = self.core.diagnostics() if self._phase == "initialized" else {}
+        for s in self.DIAGNOSTICS:
+            setattr(self, s.name, float(values.get(s.name, 0.0)))
+
+
+class ArcControllerSlave(ControllerSlave):
+    """The proposed adaptive robust controller, eqs. (13)-(47)."""
+
+    MODEL_IDENTIFIER = "ArcController"
+    description = (
+        "Adaptive robust controller: Levant differentiators (27)-(28), RBF NN approximators "
+        "(29)-(36), NN disturbance observers (37)-(40), sliding-mode law (43)"
+    )
+    CORE = ArcController
+    PARAMETERS = ARC_PARAMETERS
+    DIAGNOSTICS = (THETA_REF, E1, OMEGA_EST, SIGMA, D1_HAT, D2_HAT, *WEIGHT_NORMS)
+
+
+class RbfSmcControllerSlave(ControllerSlave):
+    """Section 5.1 item 2: RBF NN sliding-mode control without the disturbance observers."""
+
+    MODEL_IDENTIFIER = "RbfSmcController"
+    description = "RBF NN sliding-mode controller without disturbance observers (section 5.1)"
+    CORE = RbfSmcController
+    PARAMETERS = RBF_SMC_PARAMETERS
+    DIAGNOSTICS = (THETA_REF, E1, OMEGA_EST, SIGMA, *WEIGHT_NORMS)
+
+
+class EsoBcControllerSlave(ControllerSlave):
+    """Section 5.1 item 3: ESO-based backstepping, eqs. (59)-(60), Table 2 nominal model."""
+
+    MODEL_IDENTIFIER = "EsoBcController"
+    description = "Extended-state-observer-based backstepping controller, eqs. (59)-(60)"
+    CORE = EsoBcController
+    PARAMETERS = ESO_BC_PARAMETERS
+    DIAGNOSTICS = (THETA_REF, E1, OMEGA_EST, D1_HAT, D2_HAT)
+
+
+class PidControllerSlave(ControllerSlave):
+    """Section 5.1 item 4: PID on e = x1d - theta with anti-windup."""
+
+    MODEL_IDENTIFIER = "PidController"
+    description = "PID controller Kp = 750, Ki = 500, Kd = 0.02 with anti-windup (section 5.1)"
+    CORE = PidController
+    PARAMETERS = PID_PARAMETERS
+    DIAGNOSTICS = (THETA_REF, E1, OMEGA_EST)
