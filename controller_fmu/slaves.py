@@ -17,9 +17,11 @@ from fmu_support.slave import Signal, TableSlave
 
 RBF_SMC_PARAMETERS = with_defaults(ARC_PARAMETERS, RBF_SMC)
 
+# A measurement outside these ranges is a broken sensor or wiring, not a state of this
+# actuator: refused with fmi2Error rather than turned into a command.
 MEASUREMENTS = (
-    Signal("theta", "rad", "measured angular position of the load"),
-    Signal("p_L", "Pa", "measured load pressure P_1 - P_2"),
+    Signal("theta", "rad", "measured angular position of the load", min=-1e3, max=1e3),
+    Signal("p_L", "Pa", "measured load pressure P_1 - P_2", min=-1e9, max=1e9),
 )
 CONTROL = Signal("u", "V", "servo-valve command u(t), held by the plant over [t, t + h]")
 THETA_REF = Signal("theta_ref", "rad", "reference x1d(t), eqs. (65)-(66)")

@@ -9,6 +9,7 @@ FMU passes ``fmpy validate`` and its GUID changes only when its interface does.
 from __future__ import annotations
 
 import hashlib
+import math
 import uuid
 from xml.etree.ElementTree import Element, SubElement, tostring
 
@@ -50,9 +51,13 @@ _SCHEMA_ORDER = (
 )
 
 
-def complete_model_description(root: Element, units: dict[str, str]) -> Element:
-    """Add ``unit`` attributes (``units`` maps variable name to unit), UnitDefinitions and
-    InitialUnknowns, and set a GUID that is a hash of everything else."""
+def complete_model_description(
+    root: Element, units: dict[str, str], ranges: dict[str, tuple[float, float]] | None = None
+) -> Element:
+    """Add ``unit`` attributes (``units`` maps variable name to unit), ``min``/``max`` of the
+    inputs in ``ranges``, UnitDefinitions and InitialUnknowns, and set a GUID that is a hash of
+    everything else."""
+    ranges = ranges or {}
     used: list[str] = []
     for index, var in enumerate(root.iter("ScalarVariable"), start=1):
         var.set("index", str(index))  # scratch: removed below
@@ -62,6 +67,11 @@ def complete_model_description(root: Element, units: dict[str, str]) -> Element:
             real.set("unit", unit)
             if unit not in used:
                 used.append(unit)
+        lo, hi = ranges.get(var.get("name", ""), (-math.inf, math.inf))
+        if real is not None and math.isfinite(lo):
+            real.set("min", f"{lo:.16g}")
+        if real is not None and math.isfinite(hi):
+            real.set("max", f"{hi:.16g}")
     if used:
         definitions = Element("UnitDefinitions")
         for name in used:

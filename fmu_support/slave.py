@@ -45,6 +45,8 @@ class Signal:
     unit: str
     description: str
     start: float = 0.0
+    min: float = -math.inf  # an input outside [min, max] is refused (fmi2Error)
+    max: float = math.inf
 
 
 class FmuError(Exception):
@@ -84,6 +86,7 @@ class TableSlave(Fmi2Slave):
         self.license = "MIT"
         self.version = "0.1.0"
         self._units: dict[str, str] = {}
+        self._ranges: dict[str, tuple[float, float]] = {}
         self._parameter_names = {p.name for p in self.PARAMETERS}
         self._report = _shim_reporter(self.resources, self.modelName)
         for p in self.PARAMETERS:
@@ -101,6 +104,7 @@ class TableSlave(Fmi2Slave):
             )
         for s in self.INPUTS:
             setattr(self, s.name, float(s.start))
+            self._ranges[s.name] = (s.min, s.max)
             self._register(
                 Real(
                     s.name,
@@ -149,7 +153,7 @@ class TableSlave(Fmi2Slave):
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Any:
         root = super().to_xml(model_options or {})
-        return complete_model_description(root, self._units)
+        return complete_model_description(root, self._units, self._ranges)
 
     # -- errors ----------------------------------------------------------------------------
 
@@ -237,9 +241,15 @@ class TableSlave(Fmi2Slave):
 
     def _check_inputs(self) -> None:
         for s in self.INPUTS:
-            value = getattr(self, s.name)
-            if not math.isfinite(value):
-                raise FmuError(f"input {s.name} = {value!r} {s.unit} is not finite")
+            self._check_input(s.name, getattr(self, s.name))
+
+    def _check_input(self, name: str, value: float) -> None:
+        lo, hi = self._ranges[name]
+        if not math.isfinite(value):
+            raise FmuError(f"input {name} = {value!r} {self._units[name]} is not finite")
+        if not lo <= value <= hi:
+            unit = self._units[name]
+            raise FmuError(f"input {name} = {value!r} {unit} is outside its range [{lo:g}, {hi:g}]")
 
     # -- variable access ----------------------------------------------------------------------
 
@@ -265,8 +275,10 @@ class TableSlave(Fmi2Slave):
                     self._rejected[var.name] = message
                     raise FmuError(message)
                 self._rejected.pop(var.name, None)
-            elif kind is Real and not math.isfinite(value):
-                raise FmuError(f"input {var.name} = {value!r} is not finite")
+            elif var.name in self._ranges:
+                self._check_input(var.name, value)
+            else:
+                raise FmuError(f"{var.name} is an output: it cannot be set")
             var.setter(value)
 
     def get_real(self, vrs: list[int]) -> list[float]:

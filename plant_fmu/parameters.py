@@ -11,7 +11,7 @@ from fmu_support.params import Param, non_negative, positive
 PLANT_PARAMETERS: tuple[Param, ...] = (
     # Table 1 (mechanics)
     positive("J", "J", "kg.m2", 0.2, "moment of inertia of the load, eq. (1)"),
-    non_negative("B", "B", "N.m.s/rad", 90.0, "viscous friction coefficient, eq. (3)"),
+    positive("B", "B", "N.m.s/rad", 90.0, "viscous friction coefficient, eq. (3)"),
     positive("D_m", "D_m", "m3/rad", 5.8e-5, "radian displacement of the actuator, eq. (2)"),
     non_negative("tau_c0", "tau_c0", "N.m", 35.0, "Coulomb friction torque, eq. (3)"),
     non_negative("tau_s0", "tau_s0", "N.m", 40.0, "Stribeck friction torque, eq. (3)"),
