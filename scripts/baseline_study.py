@@ -1,0 +1,132 @@
+"""Baseline study: ESO-BC and PID (section 5.1, controllers 3 and 4) against the paper's figures.
+
+For both trajectories (65)-(66), 0-20 s, on the true-friction plant (c_f = 0) and the smoothed
+one (c_f = 100), at the 1 ms communication step: M_e, mu_e, sigma_e (deg), max |u|, mean |du|
+and the chattering index of each core in closed loop with the plant core (Gauss-Seidel). Where
+an issue-4 target is missed at 1 ms, the same run at 0.5 ms and 0.1 ms (metrics taken on the
+1 ms grid, so the chattering index stays comparable). Then each core's step cost.
+
+    .venv/bin/python scripts/baseline_study.py [--stop-time 20] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+from controller_fmu.eso_bc import EsoBcController
+from controller_fmu.pid import PidController
+from controller_fmu.trajectories import SCENARIOS
+from ehss.metrics import tracking_metrics
+from ehss.monolithic import run_closed_loop
+from plant_fmu.model import EhssPlant
+
+CONTROLLERS = {"ESO-BC": EsoBcController, "PID": PidController}
+PAPER = {  # section 5.2: (M_e, mu_e, sigma_e) in degrees, None where not printed
+    ("ESO-BC", "slow"): (0.0315, None, None),
+    ("PID", "slow"): (0.4684, 0.2169, 0.1326),
+    ("PID", "fast"): (0.5364, None, None),
+}
+CHATTER_LIMIT = 0.02  # V
+
+
+def run(case: tuple[str, str, float, float, float]) -> tuple[tuple, dict[str, float]]:
+    """One closed-loop run; metrics on the 1 ms grid."""
+    name, scenario, c_f, step, stop_time = case
+    controller = CONTROLLERS[name](**SCENARIOS[scenario])
+    rec = run_closed_loop(EhssPlant(c_f=c_f), controller, stop_time, step=step)
+    every = max(1, round(1e-3 / step))
+    return case, tracking_metrics(rec["e1"][::every], rec["u"][::every])
+
+
+def misses(name: str, scenario: str, c_f: float, m: dict[str, float]) -> list[str]:
+    """The issue-4 targets this run misses (on c_f = 0), and chattering anywhere."""
+    out = []
+    if m["chattering_v"] > CHATTER_LIMIT:
+        out.append("chattering")
+    if c_f == 0.0 and name == "ESO-BC" and scenario == "slow" and m["max_deg"] > 0.063:
+        out.append("M_e > 0.063")
+    if c_f == 0.0 and name == "PID" and scenario == "slow":
+        for value, paper in zip(
+            (m["max_deg"], m["mean_deg"], m["std_deg"]), PAPER[("PID", "slow")], strict=True
+        ):
+            if abs(value - paper) > 0.3 * paper:
+                out.append("not within 30 % of the paper")
+                break
+    return out
+
+
+def fmt(x: float | None, width: int = 7, digits: int = 4) -> str:
+    return f"{'-':>{width}}" if x is None else f"{x:{width}.{digits}f}"
+
+
+def table(results: dict[tuple, dict[str, float]], step: float) -> list[tuple]:
+    print(f"\ncommunication step {step * 1e3:g} ms")
+    head = "controller scenario c_f |   M_e    mu_e  sigma_e | paper M_e  mu_e  sigma_e |"
+    print(head + " max|u|  mean|du|  chatter  misses")
+    missed = []
+    for (name, scenario, c_f, h, _), m in results.items():
+        if h != step:
+            continue
+        paper = PAPER.get((name, scenario), (None, None, None))
+        bad = misses(name, scenario, c_f, m)
+        if bad:
+            missed.append((name, scenario, c_f))
+        print(
+            f"{name:10} {scenario:8} {c_f:3g} |"
+            f"{fmt(m['max_deg'])} {fmt(m['mean_deg'])} {fmt(m['std_deg'])} |"
+            f"  {fmt(paper[0])} {fmt(paper[1], 6)} {fmt(paper[2], 6)} |"
+            f" {fmt(m['max_abs_u'], 6, 3)} {fmt(m['mean_abs_du'], 8, 4)} "
+            f"{fmt(m['chattering_v'], 8, 4)}  {', '.join(bad)}"
+        )
+    return missed
+
+
+def step_cost(name: str, samples: int = 20000) -> tuple[float, float]:
+    """Median and 99th percentile of one controller step [us] on a closed-loop-like input."""
+    controller = CONTROLLERS[name](**SCENARIOS["slow"])
+    costs = []
+    for k in range(samples):
+        t = k * 1e-3
+        theta, p_L = 0.3 * (1.0 - math.cos(t)), 2e6 * math.sin(math.pi * t)
+        start = time.perf_counter_ns()
+        controller.step(t, theta, p_L)
+        costs.append(time.perf_counter_ns() - start)
+    costs.sort()
+    return statistics.median(costs) / 1e3, costs[int(0.99 * len(costs))] / 1e3
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--stop-time", type=float, default=20.0, help="run length [s]")
+    parser.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    args = parser.parse_args()
+    cases = [
+        (name, scenario, c_f, 1e-3, args.stop_time)
+        for name in CONTROLLERS
+        for scenario in SCENARIOS
+        for c_f in (0.0, 100.0)
+    ]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        results = dict(pool.map(run, cases))
+        missed = table(results, 1e-3)
+        if missed:
+            finer = [
+                (name, scenario, c_f, step, args.stop_time)
+                for step in (5e-4, 1e-4)
+                for name, scenario, c_f in missed
+            ]
+            fine = dict(pool.map(run, finer))
+            for step in (5e-4, 1e-4):
+                table(fine, step)
+    print("\nstep cost (one controller step, this machine)")
+    for name in CONTROLLERS:
+        median, p99 = step_cost(name)
+        print(f"{name:10} median {median:6.1f} us   p99 {p99:6.1f} us")
+
+
+if __name__ == "__main__":
+    main()
