@@ -1,0 +1,256 @@
+"""The adaptive robust controller of Section 3: surfaces (14)-(15)/(44), differentiators (27)-(28),
+RBF approximators (33) with adaptation (36), (40), (47), NN-DOBs (37) and the control law (43).
+
+Sampled-data semantics (DESIGN.md): ``step(t, theta, p_L)`` samples the measurements at t,
+advances every internal state over the interval since the previous call, and returns u(t), held
+by the plant over [t, t + h]. The elapsed time is worked out from successive t (the first call, or
+the first after ``reset``, initialises from the sample and advances nothing), so the core needs
+no step-size parameter; internal sub-steps of the differentiators are the parameter
+``diff_substeps``. The true velocity is never read: omega comes from the differentiator (27).
+
+Order of one step at t_k with dt = t_k - t_{k-1}:
+ 1. x3 = D_m p_L / J (11); differentiators (27), (28) over dt -> x2_bar, x2_bar', x3_bar';
+ 2. e1, e2, s (14), sigma = s' + k s (15)/(44) from the estimates and the reference;
+ 3. activations h(x), h(O) with x = [x1, x2_bar, x3], O = [x1, x2_bar, x3, u_{k-1}] (32);
+ 4. weights (36), (40), (47) over dt with sigma_k, h_k (exact for the linear leakage);
+ 5. network outputs (33), (39), (46) and DOBs (37) over dt with the residual at t_k;
+ 6. control law (43), clipped to +-u_max (the valve limit; the DOB and g2 law use the
+    applied u).
+
+Every piece of state is an instance attribute (floats, lists, numpy arrays): ``copy.deepcopy``
+or pickle of the object captures it all.
+"""
+
+from __future__ import annotations
+
+import math
+
+from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
+from controller_fmu.dob import DisturbanceObserver
+from controller_fmu.levant import LevantDifferentiator
+from controller_fmu.rbf import RbfLayer, RbfNetwork, halton_centres
+from controller_fmu.trajectories import Reference
+from fmu_support.params import check, defaults
+
+
+def _resolve(table: tuple, base: dict[str, float], overrides: dict[str, float]) -> dict:
+    names = {p.name for p in table}
+    unknown = set(overrides) - names
+    if unknown:
+        raise ValueError(f"unknown ARC controller parameter(s): {', '.join(sorted(unknown))}")
+    values = defaults(table) | base | overrides
+    errors = check(table, values)
+    if errors:
+        raise ValueError("; ".join(errors))
+    return {k: float(v) for k, v in values.items()}
+
+
+class ArcController:
+    """The ARC core (Section 3); ``use_dob = 0`` is the RBF-SMC of Section 5.1 item 2."""
+
+    _base: dict[str, float] = {}
+
+    def __init__(self, **overrides: float) -> None:
+        self.params = _resolve(ARC_PARAMETERS, self._base, overrides)
+        p = self.params
+        self.reference = Reference(p["ref_amplitude"], p["ref_frequency"])
+        self.use_dob = p["use_dob"] >= 0.5
+        self.sigma_model = p["sigma_from_model"] >= 0.5
+        self._x3_per_pa = p["D_m"] / p["J"]
+        # nominal g2 of (12) with the D_m / J factor of x3 = D_m p_L / J (docs/deviations.md)
+        self._g2_coef = (
+            self._x3_per_pa * 4.0 * p["beta_e_nom"] * p["k_t_nom"] / p["V_t_nom"]
+        )  # times sqrt(P_s - tanh(c_v u) p_L)
+        n = int(p["n_nodes"])
+        amp, w = p["ref_amplitude"], p["ref_frequency"]
+        x3_range = self._x3_per_pa * p["P_s"]  # |x3| <= D_m P_s / J, Assumption 2
+        offsets = [amp, 0.0, 0.0, 0.0]  # x1d in [0, 2A]
+        scales = [amp, amp * w, x3_range, p["u_max"]]  # |x1d'| <= about A w
+        self.layer_x = RbfLayer(
+            halton_centres(n, 3, p["rbf_span"]), p["rbf_width"], offsets[:3], scales[:3]
+        )
+        self.layer_o = RbfLayer(
+            halton_centres(n, 4, p["rbf_span"]), p["rbf_width"], offsets, scales
+        )
+        self.net_f1 = RbfNetwork(n, p["gamma_f1"], p["Gamma_f1"])
+        self.net_df1 = RbfNetwork(n, p["gamma_df1"], p["Gamma_df1"])
+        self.net_f2 = RbfNetwork(n, p["gamma_f2"], p["Gamma_f2"])
+        self.net_g2 = RbfNetwork(n, p["gamma_g2"], p["Gamma_g2"])
+        self.net_G1 = RbfNetwork(n, p["gamma_G1"], p["Gamma_G1"])
+        self.net_G2 = RbfNetwork(n, p["gamma_G2"], p["Gamma_G2"])
+        substeps = int(p["diff_substeps"])
+        self.diff_theta = LevantDifferentiator(
+            (p["zeta1"], p["zeta2"], p["zeta3"], p["zeta4"]), substeps
+        )
+        self.diff_x3 = LevantDifferentiator((p["xi1"], p["xi2"], p["xi3"]), substeps)
+        self.dob1 = DisturbanceObserver(p["kappa1"])
+        self.dob2 = DisturbanceObserver(p["kappa2"])
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial state: the next ``step`` initialises from its sample."""
+        for net in self.networks():
+            net.reset()
+        self.diff_theta.initialised = False
+        self.diff_x3.initialised = False
+        self.dob1.reset()
+        self.dob2.reset()
+        self.t_prev: float | None = None
+        self.u = 0.0  # the output held over the last interval (used by O and (37))
+        self.u_unsat = 0.0
+        self.diag: dict[str, float] = dict.fromkeys(self.diagnostic_names(), 0.0)
+
+    def networks(self) -> tuple[RbfNetwork, ...]:
+        """The six networks f1, f1', f2, g2, G1, G2."""
+        return (self.net_f1, self.net_df1, self.net_f2, self.net_g2, self.net_G1, self.net_G2)
+
+    @staticmethod
+    def diagnostic_names() -> tuple[str, ...]:
+        """Names of the ``diagnostics`` entries."""
+        return (
+            "theta_ref",
+            "e1",
+            "omega_est",
+            "acc_est",
+            "x3_rate_est",
+            "s",
+            "sigma",
+            "d1_hat",
+            "d2_hat",
+            "f1_hat",
+            "df1_hat",
+            "f2_hat",
+            "g2_hat",
+            "G1_hat",
+            "G2_hat",
+            "u_eq",
+            "u_sw",
+            "u_unsat",
+            "W_f1_norm",
+            "W_df1_norm",
+            "W_f2_norm",
+            "W_g2_norm",
+            "W_G1_norm",
+            "W_G2_norm",
+        )
+
+    def g2_nominal(self, p_L: float, u: float) -> float:
+        """The datasheet g2 of (12): (D_m/J)(4 beta_e0 k_t0 / V_t0) sqrt(P_s - tanh(c_v u) p_L)."""
+        p = self.params
+        return self._g2_coef * math.sqrt(max(p["P_s"] - math.tanh(p["c_v"] * u) * p_L, 0.0))
+
+    def step(self, t: float, theta: float, p_L: float) -> float:
+        """One sampled-data step at time t with the measured theta [rad] and p_L [Pa]; returns u."""
+        p = self.params
+        lam, k = p["lam"], p["k"]
+        dt = 0.0 if self.t_prev is None else t - self.t_prev
+        self.t_prev = t
+        x3 = self._x3_per_pa * p_L
+        # 1. differentiators (27), (28)
+        z = self.diff_theta.update(theta, dt)
+        v = self.diff_x3.update(x3, dt)
+        omega_est, acc_est, x3_rate = z[1], z[2], v[1]
+        # 2. surfaces (14), (15) with (44): e2 from the velocity estimate, s' from the estimates
+        xd, vd, ad, jd = self.reference.derivatives(t)
+        e1 = theta - xd
+        e2 = omega_est - vd
+        s = e2 + lam * e1
+        # 3. shared activation vectors of the two input sets (32)
+        u_prev = self.u
+        hx = self.layer_x.activate((theta, omega_est, x3))
+        ho = self.layer_o.activate((theta, omega_est, x3, u_prev))
+        # 5. outputs (33), (39), (46) and observers (37)
+        nf1 = self.net_f1
+        f1_hat = nf1.output(hx)
+        df1_hat = self.net_df1.output(hx)
+        f2_hat = self.net_f2.output(hx)
+        g2_nom = self.g2_nominal(p_L, u_prev)
+        g2_hat = max(g2_nom + self.net_g2.output(ho), p["g2_floor"] * g2_nom)
+        G1_hat = self.net_G1.output(ho) if self.use_dob else 0.0
+        G2_hat = self.net_G2.output(ho)
+        if self.use_dob:
+            d1_hat = self.dob1.update(acc_est - x3 - f1_hat, dt)
+            d2_hat = self.dob2.update(x3_rate - f2_hat - g2_hat * u_prev - G1_hat, dt)
+            d1_rate = self.dob1.rate
+        else:
+            d1_hat = d2_hat = d1_rate = 0.0
+        if self.sigma_model:
+            s_dot = (x3 + f1_hat + d1_hat - ad) + lam * e2
+        else:
+            s_dot = (acc_est - ad) + lam * e2
+        sigma = s_dot + k * s
+        # 4. adaptation laws (36), (40), (47)
+        kappa1_term = 1.0 / p["kappa1"] if self.use_dob else 0.0
+        nf1 = self.net_f1
+        nf1.adapt(hx, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
+        self.net_df1.adapt(hx, self.net_df1.gamma * sigma, dt)
+        self.net_f2.adapt(hx, self.net_f2.gamma * sigma, dt)
+        self.net_g2.adapt(ho, 0.5 * self.net_g2.gamma * sigma * u_prev, dt)
+        if self.use_dob:
+            self.net_G1.adapt(ho, 0.5 * self.net_G1.gamma * sigma, dt)
+        self.net_G2.adapt(ho, 0.5 * self.net_G2.gamma * sigma, dt)
+        # 6. control law (43), read as in docs/deviations.md
+        numerator = (
+            -f2_hat
+            - 0.5 * G1_hat
+            - 0.5 * G2_hat
+            - d2_hat
+            - df1_hat
+            - d1_rate
+            + jd
+            - (lam + k) * (x3 + f1_hat + d1_hat - ad)
+            - k * lam * e2
+        )
+        u_eq = numerator / g2_hat
+        phi = p["phi"]
+        if phi > 0.0:
+            switch = max(-1.0, min(1.0, sigma / phi))
+        else:
+            switch = 1.0 if sigma > 0.0 else -1.0 if sigma < 0.0 else 0.0
+        u_sw = -(p["eta1"] * switch + p["eta2"] * sigma) / g2_hat
+        u = u_eq + u_sw
+        u_max = p["u_max"]
+        self.u_unsat = u
+        self.u = u_max if u > u_max else -u_max if u < -u_max else u
+        d = self.diag
+        d["theta_ref"] = xd
+        d["e1"] = e1
+        d["omega_est"] = omega_est
+        d["acc_est"] = acc_est
+        d["x3_rate_est"] = x3_rate
+        d["s"] = s
+        d["sigma"] = sigma
+        d["d1_hat"] = d1_hat
+        d["d2_hat"] = d2_hat
+        d["f1_hat"] = f1_hat
+        d["df1_hat"] = df1_hat
+        d["f2_hat"] = f2_hat
+        d["g2_hat"] = g2_hat
+        d["G1_hat"] = G1_hat
+        d["G2_hat"] = G2_hat
+        d["u_eq"] = u_eq
+        d["u_sw"] = u_sw
+        d["u_unsat"] = u
+        return self.u
+
+    def diagnostics(self) -> dict[str, float]:
+        """The latest step's diagnostic values (theta_ref, e1, omega_est, sigma, d1_hat, ...)."""
+        d = self.diag
+        for name, net in zip(
+            ("W_f1_norm", "W_df1_norm", "W_f2_norm", "W_g2_norm", "W_G1_norm", "W_G2_norm"),
+            self.networks(),
+            strict=True,
+        ):
+            d[name] = net.weight_norm()
+        return dict(d)
+
+
+class RbfSmcController(ArcController):
+    """Section 5.1 item 2: the ARC core without the observers (37) and G1, eta_1 = 1500."""
+
+    _base = RBF_SMC
+
+
+def rbf_smc_controller(**overrides: float) -> ArcController:
+    """The RBF-SMC configuration of the ARC core (``use_dob = 0``, eta_1 = 1500)."""
+    return RbfSmcController(**overrides)

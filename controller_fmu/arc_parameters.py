@@ -1,0 +1,143 @@
+"""The ARC controller's parameter table (Section 3, Section 5.1 item 1), and the RBF-SMC
+configuration of it (Section 5.1 item 2). The single source for the core's defaults, the FMU's
+start values and docs/arc-model.md. Every deviation from the printed values is argued in
+docs/deviations.md ("ARC").
+"""
+
+from __future__ import annotations
+
+import math
+
+from controller_fmu.levant import levant_gains
+from fmu_support.params import Param, non_negative, positive
+
+# Lipschitz constants of the differentiators (docs/deviations.md, "Differentiator gains"): the
+# sampling-error scale L T^2 of the estimated derivative at T = 1 ms is 1e-4 of the amplitude of
+# the disturbance (61) acting on it: theta'' (d1 = 1.5e3 rad/s2) and x3' (d2 = 1e6 rad/s3).
+L_THETA = 1.5e5  # [rad/s4], bound on |theta^(4)| for (27)
+L_X3 = 1e8  # [rad/s5], bound on |x3^(3)| for (28)
+_ZETA = levant_gains(3, L_THETA)
+_XI = levant_gains(2, L_X3)
+
+ARC_PARAMETERS: tuple[Param, ...] = (
+    # sliding surfaces (14)-(15) and switching law (43)
+    positive(
+        "lam", "lambda", "1/s", 1000.0, "sliding-surface gain lambda, s = e2 + lambda e1 (14)"
+    ),
+    positive("k", "k", "1/s", 150.0, "auxiliary-surface gain k, sigma = s' + k s (15)"),
+    non_negative("eta1", "eta_1", "rad/s3", 1000.0, "switching gain eta_1 on sgn(sigma), (43)"),
+    non_negative("eta2", "eta_2", "1/s", 250.0, "proportional reaching gain eta_2 on sigma, (43)"),
+    non_negative(
+        "phi",
+        "phi",
+        "rad/s2",
+        4.0,
+        "boundary layer of the switching term, sgn(sigma) -> sat(sigma/phi); 0 is the printed sgn",
+    ),
+    Param(
+        "sigma_from_model",
+        "-",
+        "1",
+        1,
+        "s' in sigma = s' + k s from (17) with estimates, x3 + f1_hat + d1_hat - x1d'' + lambda e2 "
+        "(1), or from the differentiator's acceleration z2 - x1d'' + lambda e2 (0)",
+        lower=0,
+        upper=1,
+        integer=True,
+    ),
+    # Levant differentiators (27), (28)
+    positive("zeta1", "varsigma_1", "rad^(1/4)/s", _ZETA[0], "gain of line 1 of (27), 3 L^(1/4)"),
+    positive("zeta2", "varsigma_2", "rad^(1/3)/s", _ZETA[1], "gain of line 2 of (27), 2 L^(1/3)"),
+    positive("zeta3", "varsigma_3", "rad^(1/2)/s", _ZETA[2], "gain of line 3 of (27), 1.5 L^(1/2)"),
+    positive("zeta4", "varsigma_4", "rad/s4", _ZETA[3], "gain of line 4 of (27), 1.1 L"),
+    positive("xi1", "xi_1", "(rad/s2)^(1/3)/s", _XI[0], "gain of line 1 of (28), 2 L^(1/3)"),
+    positive("xi2", "xi_2", "(rad/s2)^(1/2)/s", _XI[1], "gain of line 2 of (28), 1.5 L^(1/2)"),
+    positive("xi3", "xi_3", "rad/s5", _XI[2], "gain of line 3 of (28), 1.1 L"),
+    Param(
+        "diff_substeps",
+        "-",
+        "1",
+        10,
+        "internal Livne-Levant sub-steps of both differentiators per sampling interval",
+        lower=1,
+        upper=1000,
+        integer=True,
+    ),
+    # RBF networks (30)-(31)
+    Param(
+        "n_nodes",
+        "-",
+        "1",
+        51,
+        "hidden nodes of every RBF network",
+        lower=1,
+        upper=1000,
+        integer=True,
+    ),
+    positive("rbf_width", "b", "1", 0.5, "Gaussian width b of (30), in normalised input units"),
+    positive("rbf_span", "-", "1", 1.0, "centres fill [-span, span] of every normalised input"),
+    non_negative("gamma_f1", "gamma_f1", "-", 0.15, "learning rate of the f1 network, (36)"),
+    non_negative("gamma_df1", "gamma_df1", "-", 0.2, "learning rate of the f1' network, (36)"),
+    non_negative("gamma_f2", "gamma_f2", "-", 0.02, "learning rate of the f2 network, (36)"),
+    non_negative("gamma_g2", "gamma_g2", "-", 0.1, "learning rate of the g2 network, (36)"),
+    non_negative("gamma_G1", "gamma_G1", "-", 0.01, "learning rate of the G1 network, (40)"),
+    non_negative("gamma_G2", "gamma_G2", "-", 0.1, "learning rate of the G2 network, (47)"),
+    non_negative("Gamma_f1", "Gamma_f1", "1/s", 1e4, "leakage of the f1 weights, (36)"),
+    non_negative("Gamma_df1", "Gamma_df1", "1/s", 1e-7, "leakage of the f1' weights, (36)"),
+    non_negative("Gamma_f2", "Gamma_f2", "1/s", 1e3, "leakage of the f2 weights, (36)"),
+    non_negative("Gamma_g2", "Gamma_g2", "1/s", 1e-7, "leakage of the g2 weights, (36)"),
+    non_negative("Gamma_G1", "Gamma_G1", "1/s", 2e3, "leakage of the G1 weights, (40)"),
+    non_negative("Gamma_G2", "Gamma_G2", "1/s", 1e-7, "leakage of the G2 weights, (47)"),
+    # NN disturbance observers (37)
+    positive("kappa1", "kappa_1", "s", 0.005, "time constant of the d1 observer, (37)"),
+    positive("kappa2", "kappa_2", "s", 0.005, "time constant of the d2 observer, (37)"),
+    Param(
+        "use_dob",
+        "-",
+        "1",
+        1,
+        "1: ARC with the observers (37) and G1; 0: RBF-SMC, d1_hat = d2_hat = 0, no G1",
+        lower=0,
+        upper=1,
+        integer=True,
+    ),
+    # known plant data (Section 2: D_m and J known) and the datasheet nominal of g2
+    positive("D_m", "D_m", "m3/rad", 5.8e-5, "radian displacement, x3 = D_m p_L / J (11)"),
+    positive("J", "J", "kg.m2", 0.2, "moment of inertia of the load (11)"),
+    positive("u_max", "u_max", "V", 10.0, "servo-valve input limit; the output is clipped to it"),
+    positive("P_s", "P_s", "Pa", 1e7, "supply pressure, for the nominal g2 and the x3 range"),
+    positive("beta_e_nom", "beta_e0", "Pa", 7e8, "nominal bulk modulus (Table 2), nominal g2"),
+    positive("k_t_nom", "k_t0", "m3/(s.V.Pa0.5)", 1e-8, "nominal flow gain (Table 2), nominal g2"),
+    positive("V_t_nom", "V_t0", "m3", 1e-4, "nominal control volume (Table 2), nominal g2"),
+    positive("c_v", "c_v", "1/V", 10.0, "valve-flow smoothing tanh(c_v u) of (10)-(12)"),
+    Param(
+        "g2_floor",
+        "-",
+        "1",
+        0.2,
+        "g2_hat is kept above this fraction of the nominal g2 (Assumption 2)",
+        lower=0.0,
+        upper=1.0,
+        lower_open=True,
+    ),
+    # reference (65)/(66)
+    positive("ref_amplitude", "A", "rad", math.pi / 8, "reference amplitude, (65)-(66)"),
+    positive("ref_frequency", "w", "rad/s", math.pi / 2, "reference angular frequency, (65)-(66)"),
+)
+
+# The Section 5.1 item-1 values as printed (with the typo fixes of docs/deviations.md only)
+PRINTED_ARC: dict[str, float] = {
+    "eta2": 4.1e4,
+    "phi": 0.0,
+    "zeta1": 100.0,
+    "zeta2": 50.0,
+    "zeta3": 100.0,
+    "zeta4": 100.0,
+    "xi1": 350.0,
+    "xi2": 1.5e4,
+    "xi3": 1.5e4,
+    "Gamma_f1": 1e3,
+}
+
+# Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers
+RBF_SMC: dict[str, float] = {"use_dob": 0, "eta1": 1500.0, "sigma_from_model": 0}

@@ -1,0 +1,124 @@
+"""Levant's robust exact differentiators, eqs. (27) and (28), in a discrete form for sampled inputs.
+
+Eq. (27) (read with its typos resolved, docs/deviations.md) is Levant's recursive third-order
+differentiator of the position f = theta; eq. (28) the second-order one of f = x3:
+
+    z0' = v0,  v0 = -s1 |z0 - f|^(n/(n+1)) sgn(z0 - f) + z1
+    z1' = v1,  v1 = -s2 |z1 - v0|^((n-1)/n) sgn(z1 - v0) + z2
+    ...
+    zn' = vn,  vn = -s_{n+1} sgn(zn - v_{n-1})
+
+so that z_i estimates f^(i): for (27) z1 is the velocity and z2 the acceleration estimate; for
+(28) z1 is the rate of x3. Levant's tuning (Levant 2003, "Higher-order sliding modes,
+differentiation and output-feedback control", Int. J. Control 76) gives the gains from one
+Lipschitz constant L >= |f^(n+1)|: s_{i+1} = lam_{n-i} L^(1/(n+1-i)) with lam = (1.1, 1.5, 2, 3)
+(``levant_gains``).
+
+Discretisation: the homogeneous discrete differentiator of Livne and Levant (2014, "Proper
+discretization of homogeneous differentiators", Automatica 50), which adds the Taylor terms
+tau^s/s! z_{i+s} to each explicit step, so the discrete error keeps the continuous accuracy
+order |z_i - f^(i)| <= mu_i L tau^(n+1-i). Each sampling interval [t_prev, t] is covered by
+``substeps`` such steps, the input being the first-order hold of the two latest samples
+(the straight line from f(t_prev) to f(t)), so that z(t) has used the sample f(t).
+"""
+
+from __future__ import annotations
+
+import math
+
+# Levant's recursive-form coefficients lam_0 .. lam_5 (lam_0 multiplies L in the last line)
+LEVANT_LAMBDAS = (1.1, 1.5, 2.0, 3.0, 5.0, 8.0)
+
+
+def levant_gains(order: int, lipschitz: float) -> tuple[float, ...]:
+    """Gains (s_1, ..., s_{n+1}) of eqs. (27)/(28) for order n from one Lipschitz constant L.
+
+    s_{i+1} = lam_{n-i} L^(1/(n+1-i)), Levant (2003): for (27), n = 3, this is
+    (3 L^(1/4), 2 L^(1/3), 1.5 L^(1/2), 1.1 L); for (28), n = 2, (2 L^(1/3), 1.5 L^(1/2), 1.1 L).
+    """
+    if not 1 <= order <= 5:
+        raise ValueError(f"differentiator order {order} is outside 1..5")
+    if not lipschitz > 0.0:
+        raise ValueError(f"Lipschitz constant {lipschitz!r} must be positive")
+    return tuple(
+        LEVANT_LAMBDAS[order - i] * lipschitz ** (1.0 / (order + 1 - i)) for i in range(order + 1)
+    )
+
+
+class LevantDifferentiator:
+    """Eq. (27) (order 3) or eq. (28) (order 2): z[i] estimates the i-th derivative of f."""
+
+    def __init__(self, gains: tuple[float, ...] | list[float], substeps: int = 1) -> None:
+        self.order = len(gains) - 1
+        if self.order < 1:
+            raise ValueError("a differentiator needs at least two gains")
+        if substeps < 1:
+            raise ValueError(f"substeps = {substeps!r} must be at least 1")
+        self.gains = [float(g) for g in gains]
+        n = self.order
+        # exponents (n-i)/(n+1-i) of the injection terms, i = 0..n-1
+        self.powers = [(n - i) / (n + 1 - i) for i in range(n)]
+        self.substeps = int(substeps)
+        self.z = [0.0] * (n + 1)
+        self._f_prev = 0.0
+        self.initialised = False
+
+    def reset(self, f0: float, derivatives: tuple[float, ...] = ()) -> None:
+        """Start at z0 = f0 and z_i = the given derivatives (zero if not given)."""
+        self.z = [float(f0)] + [0.0] * self.order
+        for i, d in enumerate(derivatives[: self.order]):
+            self.z[i + 1] = float(d)
+        self._f_prev = float(f0)
+        self.initialised = True
+
+    def _injections(self, f: float) -> list[float]:
+        """The right-hand sides v_0 .. v_n of eq. (27)/(28) at input value f."""
+        z, g, p = self.z, self.gains, self.powers
+        n = self.order
+        v = [0.0] * (n + 1)
+        target = f
+        for i in range(n):
+            e = z[i] - target
+            if e > 0.0:
+                vi = z[i + 1] - g[i] * e ** p[i]
+            elif e < 0.0:
+                vi = z[i + 1] + g[i] * (-e) ** p[i]
+            else:
+                vi = z[i + 1]
+            v[i] = vi
+            target = vi
+        e = z[n] - target
+        v[n] = -g[n] if e > 0.0 else g[n] if e < 0.0 else 0.0
+        return v
+
+    def update(self, f: float, dt: float) -> list[float]:
+        """Advance over a sampling interval of length dt ending at the sample f; return z.
+
+        Livne-Levant step per sub-step of length tau = dt / substeps:
+        z_i <- z_i + tau v_i + sum_{s>=2} tau^s / s! z_{i+s}, with the input on the straight line
+        between the previous and this sample (first-order hold). The first call only
+        initialises (z0 = f).
+        """
+        if not self.initialised:
+            self.reset(f)
+            return self.z
+        if dt <= 0.0:
+            return self.z
+        m = self.substeps
+        tau = dt / m
+        f0 = self._f_prev
+        df = (f - f0) / m
+        n = self.order
+        taylor = [tau**s / math.factorial(s) for s in range(n + 1)]
+        for j in range(m):
+            v = self._injections(f0 + df * j)
+            z = self.z
+            new = [0.0] * (n + 1)
+            for i in range(n + 1):
+                acc = z[i] + tau * v[i]
+                for s in range(2, n + 1 - i):
+                    acc += taylor[s] * z[i + s]
+                new[i] = acc
+            self.z = new
+        self._f_prev = float(f)
+        return self.z
