@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from ctypes import byref
 from pathlib import Path
+from typing import Any
 
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (
@@ -18,15 +19,26 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+_UNPACKED: dict[tuple[str, float], tuple[Any, str]] = {}
+
+
+def unpacked(path: Path | str) -> tuple[Any, str]:
+    """The model description and extraction folder of an FMU, extracted once per process (as a
+    host does: pythonfmu's binary cannot be unloaded, so a fresh folder per instance would map
+    a new copy of it each time)."""
+    key = (str(Path(path).resolve()), Path(path).stat().st_mtime)
+    if key not in _UNPACKED:
+        _UNPACKED[key] = (read_model_description(str(path)), extract(str(path)))
+    return _UNPACKED[key]
+
 
 class Instance:
     """An instantiated FMU, its value references by name, and the messages it logged."""
 
-    def __init__(self, path: Path, name: str = "instance") -> None:
-        self.md = read_model_description(str(path))
+    def __init__(self, path: Path | str, name: str = "instance") -> None:
+        self.md, self._unzip = unpacked(path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.messages: list[tuple[int, str]] = []
-        self._unzip = extract(str(path))
         self.fmu = FMU2Slave(
             guid=self.md.guid,
             unzipDirectory=self._unzip,

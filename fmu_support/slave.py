@@ -305,6 +305,25 @@ class TableSlave(Fmi2Slave):
 
         return self._guarded("fmi2GetInteger", run, default=[0] * len(vrs))
 
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        self._guarded("fmi2GetBoolean", lambda: self._no_such("Boolean", vrs))
+        return [False] * len(vrs)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        self._guarded("fmi2GetString", lambda: self._no_such("String", vrs))
+        return [""] * len(vrs)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._guarded("fmi2SetBoolean", lambda: self._no_such("Boolean", vrs))
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._guarded("fmi2SetString", lambda: self._no_such("String", vrs))
+
+    @staticmethod
+    def _no_such(kind: str, vrs: list[int]) -> None:
+        if vrs:
+            raise FmuError(f"this FMU has no {kind} variables (valueReference {vrs[0]})")
+
     # -- FMU state: the registered variables and everything hidden in the core ----------------
 
     def _get_fmu_state(self) -> dict[str, Any]:

@@ -18,7 +18,16 @@ from typing import Any
 
 import numpy as np
 
-TRUSTED_PACKAGES = ("plant_fmu", "controller_fmu", "fmu_support")
+# Inside an FMU these packages live in a bundle package (ehss/build.py): trust exactly the
+# modules beside this one, "<bundle>.plant_fmu...", or "plant_fmu..." in the source tree.
+_PREFIX = __name__[: -len("fmu_support.state")]
+TRUSTED_PACKAGES = tuple(_PREFIX + p for p in ("plant_fmu", "controller_fmu", "fmu_support"))
+
+
+def _trusted(module_name: str) -> bool:
+    return any(module_name == p or module_name.startswith(p + ".") for p in TRUSTED_PACKAGES)
+
+
 FORMAT = "ehss-state-1"
 
 
@@ -52,7 +61,7 @@ def _encode(value: Any) -> Any:
     if isinstance(value, dict):
         return {"__dict": [[_encode(k), _encode(v)] for k, v in value.items()]}
     cls = type(value)
-    if cls.__module__.split(".")[0] in TRUSTED_PACKAGES and hasattr(value, "__dict__"):
+    if _trusted(cls.__module__) and hasattr(value, "__dict__"):
         return {"__obj": f"{cls.__module__}:{cls.__qualname__}", "attrs": _encode(vars(value))}
     raise TypeError(f"cannot serialize a {cls.__module__}.{cls.__qualname__} in an FMU state")
 
@@ -75,7 +84,7 @@ def _decode(value: Any) -> Any:
         return {_decode(k): _decode(v) for k, v in value["__dict"]}
     if "__obj" in value:
         module_name, _, qualname = value["__obj"].partition(":")
-        if module_name.split(".")[0] not in TRUSTED_PACKAGES:
+        if not _trusted(module_name):
             raise ValueError(f"FMU state names an untrusted class {value['__obj']!r}")
         cls: Any = importlib.import_module(module_name)
         for part in qualname.split("."):
