@@ -9,9 +9,60 @@ from pathlib import Path
 
 def _build(args: argparse.Namespace) -> int:
     from ehss.build import build_all
+    from ehss.packages import build_packages
 
     for fmu in build_all(Path(args.out)):
         print(fmu)
+    report = build_packages(Path(args.out))
+    for ssp in report.built:
+        print(ssp)
+    for reason in report.skipped:
+        print(f"ehss build: {reason}", file=sys.stderr)
+    return 0
+
+
+def _assignment(text: str) -> tuple[str, str, float]:
+    """``component.variable=value`` of ``--set``."""
+    target, eq, value = text.partition("=")
+    comp, dot, var = target.strip().partition(".")
+    if not (eq and dot and comp and var):
+        raise argparse.ArgumentTypeError(f"--set {text!r}: expected component.variable=value")
+    try:
+        return comp, var.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--set {text!r}: {value!r} is not a number") from None
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from ehss.master import SimulationError, SimulationInterrupted, simulate_ssp
+    from ehss.results import write_run
+
+    overrides: dict[str, dict[str, float]] = {}
+    for comp, var, value in args.set or ():
+        overrides.setdefault(comp, {})[var] = value
+    name = args.name or Path(args.ssp).stem
+    try:
+        result = simulate_ssp(
+            Path(args.ssp),
+            parameter_set=args.parameter_set,
+            overrides=overrides,
+            order=args.order,
+            step=args.step,
+            start=args.start,
+            stop=args.stop,
+            record=args.record,
+            quiet=args.quiet,
+        )
+    except SimulationError as err:
+        if err.partial is not None:
+            err.partial.settings["ssp"] = str(args.ssp)
+            for path in write_run(err.partial, Path(args.out), name):
+                print(f"ehss simulate: wrote {path} (incomplete)", file=sys.stderr)
+        if isinstance(err, SimulationInterrupted):
+            raise KeyboardInterrupt from None
+        raise
+    for path in write_run(result, Path(args.out), name):
+        print(path)
     return 0
 
 
@@ -28,6 +79,30 @@ def make_parser() -> argparse.ArgumentParser:
     build = sub.add_parser("build", help="build every FMU (and SSP package) into fmus/")
     build.add_argument("--out", default="fmus", help="output folder (default: fmus)")
     build.set_defaults(run=_build)
+    sim = sub.add_parser("simulate", help="run an SSP package with the fixed-step master")
+    sim.add_argument("ssp", help="SSP package (.ssp zip or unpacked folder)")
+    sim.add_argument("--parameter-set", help="parameter set to apply (default: the only one)")
+    sim.add_argument("--order", choices=("gs", "jacobi"), default="gs", help="default: gs")
+    sim.add_argument("--step", type=float, help="communication step [s] (default: the SSD's)")
+    sim.add_argument("--start", type=float, help="start time [s] (default: the SSD's)")
+    sim.add_argument("--stop", type=float, help="stop time [s] (default: the SSD's)")
+    sim.add_argument("--out", default="results", help="output folder (default: results)")
+    sim.add_argument("--name", help="base name of the output files (default: the SSP's)")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.add_argument(
+        "--set",
+        action="append",
+        type=_assignment,
+        metavar="COMP.VAR=VALUE",
+        help="override a parameter after the parameter set (repeatable)",
+    )
+    sim.add_argument(
+        "--record",
+        nargs="+",
+        metavar="COMP.VAR",
+        help="variables to record (default: every output of every component)",
+    )
+    sim.set_defaults(run=_simulate)
     plot = sub.add_parser("plot", help="plot a result CSV (e.g. from fmpy simulate) to a PNG")
     plot.add_argument("csv", help="result CSV: first column time, quoted header")
     plot.add_argument("--out", required=True, help="PNG file to write")
