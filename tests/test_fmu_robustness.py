@@ -7,6 +7,7 @@ usable where the standard allows.
 
 from __future__ import annotations
 
+import gc
 import math
 from pathlib import Path
 
@@ -217,6 +218,7 @@ def test_a_thousand_lifecycles_do_not_crash_or_grow_memory(fmu_dir: Path) -> Non
             fmu.initialize()
             run(fmu, ArcControllerSlave, 0, 2)
         if cycle in (100, 1000):
+            gc.collect()
             samples[cycle] = rss_kib()
     growth = samples[1000] / samples[100] - 1.0
     print(f"RSS after 100 cycles {samples[100]} KiB, after 1000 {samples[1000]} KiB")
