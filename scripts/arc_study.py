@@ -1,0 +1,100 @@
+"""The ARC study of issue 3: figures for slow/fast x c_f in {0, 100}, final and printed gains.
+
+Runs the plant core and the ARC core in the plain closed loop (ehss.monolithic, Gauss-Seidel) and
+prints M_e, mu_e, sigma_e of |e1| (deg, eqs. (62)-(64)), max |u|, mean |du| and the chattering
+index, then the controller core's step cost. Example:
+
+    .venv/bin/python scripts/arc_study.py                 # 0-20 s at 1 ms, both gain sets
+    .venv/bin/python scripts/arc_study.py --step 1e-4     # the same law at 0.1 ms
+    .venv/bin/python scripts/arc_study.py --rbf-smc       # the RBF-SMC configuration
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from controller_fmu.arc import ArcController, RbfSmcController
+from controller_fmu.arc_parameters import PRINTED_ARC
+from controller_fmu.trajectories import SCENARIOS
+from ehss.metrics import tracking_metrics
+from ehss.monolithic import run_closed_loop
+from plant_fmu.model import EhssPlant
+
+PAPER_SLOW_MAX_DEG = 0.0148  # Section 5.2.1, the proposed controller
+TARGETS = {("slow", 100.0): 0.03, ("fast", 100.0): 0.05, ("slow", 0.0): 0.045, ("fast", 0.0): 0.08}
+
+
+def run_case(cls: type, scenario: str, c_f: float, stop: float, step: float, gains: dict) -> dict:
+    """One closed-loop run; returns the metrics plus the largest unclipped controller output."""
+    controller = cls(**(SCENARIOS[scenario] | gains))
+    record = run_closed_loop(EhssPlant(c_f=c_f), controller, stop, step)
+    metrics = tracking_metrics(record["e1"], record["u"])
+    metrics["max_abs_u_unsat"] = float(np.max(np.abs(record["u_unsat"])))
+    return metrics
+
+
+def step_cost(cls: type, gains: dict, n: int = 5000) -> tuple[float, float]:
+    """Median and p99 of one core step [us], fed the samples of a recorded closed-loop run."""
+    record = run_closed_loop(EhssPlant(c_f=0.0), cls(**(SCENARIOS["fast"] | gains)), n * 1e-3)
+    controller = cls(**(SCENARIOS["fast"] | gains))
+    costs = []
+    for t, theta, p_l in zip(record["time"], record["theta"], record["p_L"], strict=True):
+        t0 = time.perf_counter()
+        controller.step(float(t), float(theta), float(p_l))
+        costs.append((time.perf_counter() - t0) * 1e6)
+    costs.sort()
+    return statistics.median(costs), costs[int(0.99 * (len(costs) - 1))]
+
+
+def print_table(title: str, cls: type, gains: dict, stop: float, step: float) -> None:
+    print(f"\n{title} (0-{stop:g} s, step {step * 1e3:g} ms)")
+    header = (
+        f"{'case':<14}{'M_e deg':>9}{'mu_e deg':>10}{'sigma_e':>9}{'max|u| V':>10}"
+        f"{'|u|unsat':>10}{'mean|du|':>10}{'chatter V':>11}{'target':>8}"
+    )
+    print(header)
+    for scenario in ("slow", "fast"):
+        for c_f in (0.0, 100.0):
+            label = scenario + " c_f=" + format(c_f, "g")
+            try:
+                m = run_case(cls, scenario, c_f, stop, step, gains)
+            except FloatingPointError as exc:  # the plant integrator gives up under chattering
+                print(f"{label:<14}failed: {exc}", flush=True)
+                continue
+            print(
+                f"{label:<14}{m['max_deg']:>9.4f}"
+                f"{m['mean_deg']:>10.4f}{m['std_deg']:>9.4f}{m['max_abs_u']:>10.3f}"
+                f"{m['max_abs_u_unsat']:>10.3g}{m['mean_abs_du']:>10.4f}"
+                f"{m['chattering_v']:>11.4f}{TARGETS[(scenario, c_f)]:>8.3f}",
+                flush=True,
+            )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    parser.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    parser.add_argument("--rbf-smc", action="store_true", help="study the RBF-SMC configuration")
+    parser.add_argument("--no-printed", action="store_true", help="skip the printed-gains table")
+    parser.add_argument("--no-cost", action="store_true", help="skip the step-cost measurement")
+    args = parser.parse_args(argv)
+    cls = RbfSmcController if args.rbf_smc else ArcController
+    name = "RBF-SMC" if args.rbf_smc else "ARC"
+    print(f"paper, slow trajectory, proposed controller: M_e = {PAPER_SLOW_MAX_DEG} deg")
+    print_table(f"{name}, final gains", cls, {}, args.stop, args.step)
+    if not args.no_printed:
+        print_table(f"{name}, gains as printed", cls, PRINTED_ARC, args.stop, args.step)
+        printed_a = PRINTED_ARC | {"sigma_from_model": 0}
+        title = f"{name}, gains as printed, s' from the differentiator's acceleration"
+        print_table(title, cls, printed_a, args.stop, args.step)
+    if not args.no_cost:
+        median, p99 = step_cost(cls, {})
+        print(f"\n{name} core step cost: median {median:.1f} us, p99 {p99:.1f} us")
+
+
+if __name__ == "__main__":
+    main()

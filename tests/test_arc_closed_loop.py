@@ -1,0 +1,114 @@
+"""The ARC core in closed loop with the plant core (no FMI), and its core contract.
+
+Issue 3's targets (max |e1| <= 0.03 / 0.05 deg on the smoothed plant, 0.045 / 0.08 deg with true
+friction) are NOT reached at the 1 kHz step; the assertions below are what is honestly reached,
+with a margin (docs/deviations.md, "ARC: results").
+"""
+
+from __future__ import annotations
+
+import copy
+import pickle
+
+import numpy as np
+import pytest
+
+from controller_fmu.arc import ArcController, RbfSmcController, rbf_smc_controller
+from controller_fmu.arc_parameters import ARC_PARAMETERS
+from controller_fmu.trajectories import SCENARIOS
+from ehss.metrics import tracking_metrics
+from ehss.monolithic import run_closed_loop
+from plant_fmu.model import EhssPlant
+
+# measured over 0-20 s at 1 ms (scripts/arc_study.py): 0.25 / 0.17 / 0.27 / 0.26 deg
+MAX_ERROR_REACHED_DEG = 0.35
+
+
+@pytest.fixture(
+    scope="module", params=[("slow", 0.0), ("slow", 100.0), ("fast", 0.0), ("fast", 100.0)]
+)
+def closed_loop(request):
+    scenario, c_f = request.param
+    record = run_closed_loop(EhssPlant(c_f=c_f), ArcController(**SCENARIOS[scenario]), 10.0)
+    return scenario, c_f, record, tracking_metrics(record["e1"], record["u"])
+
+
+def test_closed_loop_is_bounded_and_within_the_valve_limit(closed_loop):
+    _, _, record, metrics = closed_loop
+    assert np.all(np.isfinite(record["u"])) and np.all(np.isfinite(record["theta"]))
+    assert metrics["max_abs_u"] <= 10.0
+    assert np.max(np.abs(record["p_L"])) < 1e7
+
+
+def test_closed_loop_does_not_chatter(closed_loop):
+    assert closed_loop[3]["chattering_v"] <= 0.02
+
+
+def test_closed_loop_tracks_within_the_reached_error(closed_loop):
+    scenario, c_f, record, metrics = closed_loop
+    assert metrics["max_deg"] < MAX_ERROR_REACHED_DEG
+    # away from the start and the velocity reversals the error is several times smaller
+    assert metrics["mean_deg"] < 0.1
+
+
+def test_diagnostics_carry_the_contract_names():
+    c = ArcController()
+    c.step(0.0, 0.0, 0.0)
+    names = c.diagnostics()
+    for name in ("theta_ref", "e1", "omega_est", "sigma", "d1_hat", "d2_hat", "W_f1_norm"):
+        assert name in names
+
+
+def test_elapsed_time_comes_from_successive_calls():
+    a, b = ArcController(), ArcController()
+    a.step(0.0, 0.0, 0.0)
+    b.step(5.0, 0.0, 0.0)  # the first call only initialises, whatever t is
+    ua = a.step(0.001, 1e-5, 1e5)
+    ub = b.step(5.001, 1e-5, 1e5)
+    assert ua != ub  # same elapsed time, different reference time
+    assert a.t_prev == 0.001
+
+
+def test_deepcopy_and_pickle_capture_the_whole_state():
+    plant = EhssPlant(c_f=0.0)
+    c = ArcController(**SCENARIOS["fast"])
+    run_closed_loop(plant, c, 0.3)
+    twins = [copy.deepcopy(c), pickle.loads(pickle.dumps(c))]
+    samples = [(0.3 + 1e-3 * k, plant.theta + 1e-6 * k, plant.p_L + 10.0 * k) for k in range(50)]
+    expected = [c.step(*s) for s in samples]
+    for twin in twins:
+        assert [twin.step(*s) for s in samples] == expected
+
+
+def test_reset_returns_to_the_initial_behaviour():
+    c = ArcController()
+    first = [c.step(1e-3 * k, 1e-4 * k, 1e4 * k) for k in range(20)]
+    c.reset()
+    assert [c.step(1e-3 * k, 1e-4 * k, 1e4 * k) for k in range(20)] == first
+
+
+def test_unknown_or_out_of_domain_parameters_are_named():
+    with pytest.raises(ValueError, match="lambda_typo"):
+        ArcController(lambda_typo=1.0)
+    with pytest.raises(ValueError, match="kappa1"):
+        ArcController(kappa1=-1.0)
+    with pytest.raises(ValueError, match="n_nodes"):
+        ArcController(n_nodes=2.5)
+
+
+def test_every_parameter_has_unit_and_description():
+    for p in ARC_PARAMETERS:
+        assert p.unit and p.description
+    names = [p.name for p in ARC_PARAMETERS]
+    assert len(names) == len(set(names))
+    for needed in ("D_m", "J", "u_max", "ref_amplitude", "ref_frequency"):
+        assert needed in names
+
+
+def test_rbf_smc_is_a_configuration_without_observers():
+    c = rbf_smc_controller()
+    assert isinstance(c, RbfSmcController) and isinstance(c, ArcController)
+    assert c.params["use_dob"] == 0 and c.params["eta1"] == 1500.0
+    run_closed_loop(EhssPlant(), c, 0.2)
+    d = c.diagnostics()
+    assert d["d1_hat"] == 0.0 and d["d2_hat"] == 0.0 and d["G1_hat"] == 0.0
