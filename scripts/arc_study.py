@@ -7,6 +7,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py                 # 0-20 s at 1 ms, both gain sets
     .venv/bin/python scripts/arc_study.py --step 1e-4     # the same law at 0.1 ms
     .venv/bin/python scripts/arc_study.py --rbf-smc       # the RBF-SMC configuration
+    .venv/bin/python scripts/arc_study.py --set eta2=500  # one parameter changed
 """
 
 from __future__ import annotations
@@ -79,13 +80,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     parser.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     parser.add_argument("--rbf-smc", action="store_true", help="study the RBF-SMC configuration")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter"
+    )
     parser.add_argument("--no-printed", action="store_true", help="skip the printed-gains table")
     parser.add_argument("--no-cost", action="store_true", help="skip the step-cost measurement")
     args = parser.parse_args(argv)
     cls = RbfSmcController if args.rbf_smc else ArcController
     name = "RBF-SMC" if args.rbf_smc else "ARC"
     print(f"paper, slow trajectory, proposed controller: M_e = {PAPER_SLOW_MAX_DEG} deg")
-    print_table(f"{name}, final gains", cls, {}, args.stop, args.step)
+    overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
+    print_table(title, cls, overrides, args.stop, args.step)
     if not args.no_printed:
         print_table(f"{name}, gains as printed", cls, PRINTED_ARC, args.stop, args.step)
         printed_a = PRINTED_ARC | {"sigma_from_model": 0}
