@@ -52,15 +52,25 @@ class EhssPlant:
             raise ValueError("; ".join(errors))
         self.params = {k: float(v) for k, v in values.items()}
         p = self.params
-        self._inv_J = 1.0 / p["J"]
-        self._hyd = 4.0 * p["beta_e"] / p["V_t"]  # 4 beta_e / V_t, eq. (6)
-        self._d2_to_pressure = p["J"] / p["D_m"]  # x3' = (D_m/J) p_L', so p_L' += (J/D_m) d2
-        self._static_friction = p["tau_c0"] + p["tau_s0"]
-        self._smooth = p["c_f"] > 0.0
+        self._coefficients()
         rtol = p["rel_tol"]
         # absolute tolerances: rtol times a nominal size of each state (1 rad, 1 rad/s, P_s)
         self._solver = DormandPrince(rtol, (rtol, rtol, rtol * p["P_s"]))
         self.reset()
+
+    def _coefficients(self) -> None:
+        """Plain float attributes for the right-hand side, computed once from the parameters."""
+        p = self.params
+        for name in ("B", "D_m", "tau_c0", "tau_s0", "k_t", "c_1", "c_2", "c_3", "P_s", "c_f"):
+            setattr(self, f"_{name}", p[name])
+        self._inv_J = 1.0 / p["J"]
+        self._inv_omega_s = 1.0 / p["omega_s"]
+        self._hyd = 4.0 * p["beta_e"] / p["V_t"]  # 4 beta_e / V_t, eq. (6)
+        self._w_d = p["d_frequency"]
+        self._d1 = p["d1_amplitude"]
+        self._d2_pressure = p["J"] / p["D_m"] * p["d2_amplitude"]  # x3' = (D_m/J) p_L'
+        self._static_friction = p["tau_c0"] + p["tau_s0"]
+        self._smooth = p["c_f"] > 0.0
 
     def reset(self) -> None:
         """Return to the initial state given by theta0, omega0, p_L0."""
@@ -87,48 +97,41 @@ class EhssPlant:
         """Torque on the load at omega = 0 other than friction: D_m p_L + J d1(t), eqs. (1)-(2)."""
         return self.params["D_m"] * p_L + self.params["J"] * self.disturbances(t)[0]
 
-    def pressure_rate(self, t: float, omega: float, p_L: float, u: float) -> float:
-        """Eqs. (6)-(9) with d2 of (61): dp_L/dt [Pa/s], held inside |p_L| <= P_s."""
-        p = self.params
-        leak = (p["c_1"] * p_L + p["c_2"]) * p_L + p["c_3"]  # eq. (7)
-        if u > 0.0:
-            flow = p["k_t"] * u * math.sqrt(max(0.0, p["P_s"] - p_L))  # eqs. (8)-(9)
-        elif u < 0.0:
-            flow = p["k_t"] * u * math.sqrt(max(0.0, p["P_s"] + p_L))
-        else:
-            flow = 0.0
-        d2 = p["d2_amplitude"] * math.sin(p["d_frequency"] * t)
-        rate = self._hyd * (-p["D_m"] * omega - leak + flow) + self._d2_to_pressure * d2
-        if (p_L >= p["P_s"] and rate > 0.0) or (p_L <= -p["P_s"] and rate < 0.0):
-            return 0.0
-        return rate
-
-    def friction(self, omega: float, mode: int | None) -> float:
-        """Eq. (3) in slip mode ``mode`` = +-1, or eq. (4) with tanh(c_f omega) when c_f > 0.
-
-        In slip mode the sign is the mode's, and exp(-mode omega / omega_s) extends the branch
-        smoothly a little past omega = 0, where the integrator locates the switch.
-        """
-        p = self.params
-        if self._smooth:
-            stribeck = math.exp(-abs(omega) / p["omega_s"])
-            return p["B"] * omega + (p["tau_c0"] + p["tau_s0"] * stribeck) * math.tanh(
-                p["c_f"] * omega
-            )
-        stribeck = math.exp(min(-mode * omega / p["omega_s"], 50.0))
-        return p["B"] * omega + mode * (p["tau_c0"] + p["tau_s0"] * stribeck)
-
     def derivative(
         self, t: float, theta: float, omega: float, p_L: float, u: float, mode: int | None
     ) -> tuple[float, float, float]:
-        """The state derivative of the module docstring in friction mode ``mode``."""
-        dp = self.pressure_rate(t, omega, p_L, u)
+        """The state derivative of the module docstring in friction mode ``mode``.
+
+        Pressure, eqs. (6)-(9) with d2 of (61): p_L' = (4 beta_e/V_t)(k_t u sqrt(P_s - sgn(u)
+        p_L) - q_L - D_m omega) + (J/D_m) d2, held inside |p_L| <= P_s. Friction: eq. (3) in
+        slip mode ``mode`` = +-1, its sign the mode's and exp(-mode omega/omega_s) extending
+        the branch smoothly a little past omega = 0 (where the integrator locates the switch);
+        or eq. (4) with tanh(c_f omega) when c_f > 0. Coefficients are precomputed in
+        ``_coefficients`` (this runs seven times per integrator step).
+        """
+        s = math.sin(self._w_d * t)
+        leak = (self._c_1 * p_L + self._c_2) * p_L + self._c_3  # eq. (7)
+        if u > 0.0:
+            head = self._P_s - p_L
+            flow = self._k_t * u * math.sqrt(head) if head > 0.0 else 0.0
+        elif u < 0.0:
+            head = self._P_s + p_L
+            flow = self._k_t * u * math.sqrt(head) if head > 0.0 else 0.0
+        else:
+            flow = 0.0
+        dp = self._hyd * (flow - leak - self._D_m * omega) + self._d2_pressure * s
+        if (p_L >= self._P_s and dp > 0.0) or (p_L <= -self._P_s and dp < 0.0):
+            dp = 0.0
         if mode == STICK:
             return 0.0, 0.0, dp
-        p = self.params
-        d1 = p["d1_amplitude"] * math.sin(p["d_frequency"] * t)
-        domega = (p["D_m"] * p_L - self.friction(omega, mode)) * self._inv_J + d1
-        return omega, domega, dp
+        if self._smooth:
+            level = self._tau_c0 + self._tau_s0 * math.exp(-abs(omega) * self._inv_omega_s)
+            friction = self._B * omega + level * math.tanh(self._c_f * omega)
+        else:
+            exponent = -mode * omega * self._inv_omega_s
+            level = self._tau_c0 + self._tau_s0 * math.exp(exponent if exponent < 50.0 else 50.0)
+            friction = self._B * omega + mode * level
+        return omega, (self._D_m * p_L - friction) * self._inv_J + self._d1 * s, dp
 
     def mode_at_rest(self, t: float, p_L: float) -> int:
         """At omega = 0: stick while |D_m p_L + J d1| <= tau_c0 + tau_s0, else slip its way."""
