@@ -142,10 +142,9 @@ def write_run(result: Result, out_dir: Path, name: str) -> list[Path]:
     early; returns the files written."""
     out_dir = Path(out_dir)
     if not result.complete:
-        stem = out_dir / f"{name}.incomplete"
         return [
-            write_csv(result, stem.with_suffix(".csv")),
-            write_json(result, stem.with_suffix(".json")),
+            write_csv(result, out_dir / f"{name}.incomplete.csv"),
+            write_json(result, out_dir / f"{name}.incomplete.json"),
         ]
     written = [
         write_csv(result, out_dir / f"{name}.csv"),

@@ -1,0 +1,1 @@
+"""Two tiny FMUs whose closed loop has a closed-form answer, for testing the master."""
