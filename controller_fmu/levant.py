@@ -91,6 +91,60 @@ class LevantDifferentiator:
         v[n] = -g[n] if e > 0.0 else g[n] if e < 0.0 else 0.0
         return v
 
+    def _run(self, f0: float, df: float, tau: float, m: int) -> None:
+        """Generic order: ``m`` Livne-Levant sub-steps with the input f0 + df j."""
+        n = self.order
+        taylor = [tau**s / math.factorial(s) for s in range(n + 1)]
+        for j in range(m):
+            v = self._injections(f0 + df * j)
+            z = self.z
+            new = [0.0] * (n + 1)
+            for i in range(n + 1):
+                acc = z[i] + tau * v[i]
+                for s in range(2, n + 1 - i):
+                    acc += taylor[s] * z[i + s]
+                new[i] = acc
+            self.z = new
+
+    def _run3(self, f0: float, df: float, tau: float, m: int) -> None:
+        """Eq. (27), n = 3, unrolled: the same arithmetic as ``_run`` on local floats."""
+        g0, g1, g2, g3 = self.gains
+        p0, p1, p2 = self.powers
+        t2, t3 = tau * tau / 2.0, tau**3 / 6.0
+        z0, z1, z2, z3 = self.z
+        for j in range(m):
+            e = z0 - (f0 + df * j)
+            v0 = z1 - g0 * e**p0 if e > 0.0 else z1 + g0 * (-e) ** p0 if e < 0.0 else z1
+            e = z1 - v0
+            v1 = z2 - g1 * e**p1 if e > 0.0 else z2 + g1 * (-e) ** p1 if e < 0.0 else z2
+            e = z2 - v1
+            v2 = z3 - g2 * e**p2 if e > 0.0 else z3 + g2 * (-e) ** p2 if e < 0.0 else z3
+            e = z3 - v2
+            v3 = -g3 if e > 0.0 else g3 if e < 0.0 else 0.0
+            z0, z1, z2, z3 = (
+                z0 + tau * v0 + t2 * z2 + t3 * z3,
+                z1 + tau * v1 + t2 * z3,
+                z2 + tau * v2,
+                z3 + tau * v3,
+            )
+        self.z = [z0, z1, z2, z3]
+
+    def _run2(self, f0: float, df: float, tau: float, m: int) -> None:
+        """Eq. (28), n = 2, unrolled: the same arithmetic as ``_run`` on local floats."""
+        g0, g1, g2 = self.gains
+        p0, p1 = self.powers
+        t2 = tau * tau / 2.0
+        z0, z1, z2 = self.z
+        for j in range(m):
+            e = z0 - (f0 + df * j)
+            v0 = z1 - g0 * e**p0 if e > 0.0 else z1 + g0 * (-e) ** p0 if e < 0.0 else z1
+            e = z1 - v0
+            v1 = z2 - g1 * e**p1 if e > 0.0 else z2 + g1 * (-e) ** p1 if e < 0.0 else z2
+            e = z2 - v1
+            v2 = -g2 if e > 0.0 else g2 if e < 0.0 else 0.0
+            z0, z1, z2 = z0 + tau * v0 + t2 * z2, z1 + tau * v1, z2 + tau * v2
+        self.z = [z0, z1, z2]
+
     def update(self, f: float, dt: float) -> list[float]:
         """Advance over a sampling interval of length dt ending at the sample f; return z.
 
@@ -108,17 +162,11 @@ class LevantDifferentiator:
         tau = dt / m
         f0 = self._f_prev
         df = (f - f0) / m
-        n = self.order
-        taylor = [tau**s / math.factorial(s) for s in range(n + 1)]
-        for j in range(m):
-            v = self._injections(f0 + df * j)
-            z = self.z
-            new = [0.0] * (n + 1)
-            for i in range(n + 1):
-                acc = z[i] + tau * v[i]
-                for s in range(2, n + 1 - i):
-                    acc += taylor[s] * z[i + s]
-                new[i] = acc
-            self.z = new
+        if self.order == 3:
+            self._run3(f0, df, tau, m)
+        elif self.order == 2:
+            self._run2(f0, df, tau, m)
+        else:
+            self._run(f0, df, tau, m)
         self._f_prev = float(f)
         return self.z
