@@ -38,16 +38,25 @@ def run_closed_loop(
     if order not in ("gs", "jacobi"):
         raise ValueError(f"order must be 'gs' or 'jacobi', not {order!r}")
     n = round(stop_time / step)
-    rows: dict[str, list[float]] = {"time": [], "theta": [], "omega": [], "p_L": [], "u": []}
+    rows: dict[str, list[float]] = {
+        "time": [],
+        "theta": [],
+        "omega": [],
+        "p_L": [],
+        "theta_true": [],
+        "u": [],
+    }
     u_held = 0.0
     for k in range(n):
         t, h = snapped_interval(k * step, step)  # exactly what the FMUs compute
-        theta, omega, p_L = plant.theta, plant.omega, plant.p_L
+        theta, p_L = plant.measurement(t)
+        omega = plant.omega
         u = controller.step(t, theta, p_L)
         rows["time"].append(t)
         rows["theta"].append(theta)
         rows["omega"].append(omega)
         rows["p_L"].append(p_L)
+        rows["theta_true"].append(plant.theta)
         rows["u"].append(u)
         for name, value in controller.diagnostics().items():
             rows.setdefault(name, []).append(value)

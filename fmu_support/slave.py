@@ -131,6 +131,11 @@ class TableSlave(Fmi2Slave):
         self._next_ns: int | None = None
         self.core: Any = None
 
+    @property
+    def current_time(self) -> float:
+        """The snapped time the core has reached (the start time before the first step)."""
+        return (self._next_ns or 0) / _NS
+
     def _register(self, var: Any, unit: str) -> None:
         self.register_variable(var)
         self._units[var.name] = unit
@@ -230,8 +235,8 @@ class TableSlave(Fmi2Slave):
             t0 = snap(current_time)
             end_ns = round((current_time + step_size) * _NS)
             self.advance(t0, end_ns / _NS - t0)
-            self.publish()
             self._next_ns = end_ns
+            self.publish()
             return True
 
         return bool(self._guarded("fmi2DoStep", run, default=False))

@@ -29,6 +29,7 @@ import math
 
 from fmu_support.params import check, defaults
 from plant_fmu.integrator import DormandPrince
+from plant_fmu.noise import gaussian
 from plant_fmu.parameters import PLANT_PARAMETERS
 
 STICK = 0  # friction mode: omega = 0 held by static friction; +1 / -1: slipping with that sign
@@ -87,6 +88,17 @@ class EhssPlant:
         """Eq. (61): d1(t) [rad/s2] and d2(t) [rad/s3]."""
         s = math.sin(self.params["d_frequency"] * t)
         return self.params["d1_amplitude"] * s, self.params["d2_amplitude"] * s
+
+    def measurement(self, t: float) -> tuple[float, float]:
+        """What the sensors read at time t: theta and p_L with their Gaussian noise (seeded by
+        ``noise_seed``, a function of t only); the true values when the noise is zero."""
+        p = self.params
+        theta, p_L = self.theta, self.p_L
+        if p["theta_noise"] > 0.0:
+            theta += p["theta_noise"] * gaussian(int(p["noise_seed"]), 0, t)
+        if p["p_L_noise"] > 0.0:
+            p_L += p["p_L_noise"] * gaussian(int(p["noise_seed"]), 1, t)
+        return theta, p_L
 
     def saturate(self, u: float) -> float:
         """The servo valve's input limit |u| <= u_max; out-of-range inputs are clipped."""

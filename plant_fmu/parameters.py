@@ -40,6 +40,19 @@ PLANT_PARAMETERS: tuple[Param, ...] = (
     Param("theta0", "theta(0)", "rad", 0.0, "initial angular position"),
     Param("omega0", "omega(0)", "rad/s", 0.0, "initial angular velocity"),
     Param("p_L0", "P_L(0)", "Pa", 0.0, "initial load pressure, |p_L0| <= P_s"),
+    # measurement noise (for robustness sweeps; zero by default)
+    non_negative("theta_noise", "-", "rad", 0.0, "std. dev. of Gaussian noise on the theta output"),
+    non_negative("p_L_noise", "-", "Pa", 0.0, "std. dev. of Gaussian noise on the p_L output"),
+    Param(
+        "noise_seed",
+        "-",
+        "1",
+        0,
+        "seed of the measurement noise (same seed, same noise on every host)",
+        lower=0,
+        upper=2**31 - 1,
+        integer=True,
+    ),
     # integrator
     Param(
         "rel_tol",

@@ -20,11 +20,12 @@ class EhssPlantSlave(TableSlave):
     PARAMETERS = PLANT_PARAMETERS
     INPUTS = (Signal("u", "V", "servo-valve input voltage; saturated at +-u_max"),)
     OUTPUTS = (
-        Signal("theta", "rad", "angular position of the load"),
+        Signal("theta", "rad", "measured angular position of the load (with theta_noise)"),
         Signal(
             "omega", "rad/s", "true angular velocity (for logging; controllers must not read it)"
         ),
-        Signal("p_L", "Pa", "load pressure P_1 - P_2"),
+        Signal("p_L", "Pa", "measured load pressure P_1 - P_2 (with p_L_noise)"),
+        Signal("theta_true", "rad", "true angular position (for logging and metrics)"),
     )
 
     def make_core(self, params: dict[str, float]) -> Any:
@@ -34,6 +35,6 @@ class EhssPlantSlave(TableSlave):
         self.core.step(t, h, self.u)
 
     def publish(self) -> None:
-        self.theta = self.core.theta
+        self.theta, self.p_L = self.core.measurement(self.current_time)
         self.omega = self.core.omega
-        self.p_L = self.core.p_L
+        self.theta_true = self.core.theta

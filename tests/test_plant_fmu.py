@@ -30,18 +30,24 @@ def test_every_variable_has_unit_and_description(fmu_dir: Path) -> None:
             assert var.unit or var.type != "Real", var.name
 
 
-@pytest.mark.parametrize("c_f", [0.0, 100.0])
-def test_fmu_trajectory_equals_the_core_bit_for_bit(fmu_dir: Path, c_f: float) -> None:
-    core = EhssPlant(c_f=c_f)
+@pytest.mark.parametrize(
+    "params",
+    [{"c_f": 0.0}, {"c_f": 100.0}, {"theta_noise": 1e-5, "p_L_noise": 1e4}],
+    ids=["sgn", "tanh", "noise"],
+)
+def test_fmu_trajectory_equals_the_core_bit_for_bit(fmu_dir: Path, params: dict) -> None:
+    core = EhssPlant(**params)
     with instance(fmu_dir / "EhssPlant.fmu") as fmu:
-        fmu.initialize(c_f=c_f)
+        fmu.initialize(**params)
         for k in range(2000):
             t = k * H
             fmu.set(u=u_test(t))
             fmu.fmu.doStep(t, H)
             t0, h = snapped_interval(t, H)
             core.step(t0, h, u_test(t))
-            assert fmu.get("theta", "omega", "p_L") == [core.theta, core.omega, core.p_L]
+            theta, p_L = core.measurement(t0 + h)
+            expected = [theta, core.omega, p_L, core.theta]
+            assert fmu.get("theta", "omega", "p_L", "theta_true") == expected
 
 
 @pytest.mark.parametrize("name, value", [("J", 0.0), ("J", -1.0), ("P_s", 0.0), ("V_t", -1e-4)])
