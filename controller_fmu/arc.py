@@ -10,11 +10,14 @@ no step-size parameter; internal sub-steps of the differentiators are the parame
 
 Order of one step at t_k with dt = t_k - t_{k-1}:
  1. x3 = D_m p_L / J (11); differentiators (27), (28) over dt -> x2_bar, x2_bar', x3_bar';
- 2. e1, e2, s (14), sigma = s' + k s (15)/(44) from the estimates and the reference;
- 3. activations h(x), h(O) with x = [x1, x2_bar, x3], O = [x1, x2_bar, x3, u_{k-1}] (32);
- 4. weights (36), (40), (47) over dt with sigma_k, h_k (exact for the linear leakage);
- 5. network outputs (33), (39), (46) and DOBs (37) over dt with the residual at t_k;
- 6. control law (43), clipped to +-u_max (the valve limit; the DOB and g2 law use the
+ 2. e1, e2 (44), s (14); activations h(x), h(O) with x = [x1, x2_bar, x3] and
+    O = [x1, x2_bar, x3, u_{k-1}] (32), one vector per input set shared by its networks;
+ 3. network outputs (33), (39), (46) with the current weights; DOBs (37) over dt with the
+    residual sampled at t_k and u_{k-1}, the input held over that interval;
+ 4. sigma = s' + k s (15)/(44), s' from (17) with the estimates (or from the differentiator);
+ 5. weights (36), (40), (47) advanced over dt with sigma_k, h_k (exact for the linear
+    leakage); they are used from the next step on;
+ 6. control law (43), clipped to +-u_max (the valve limit; the DOB and the g2 law use the
     applied u).
 
 Every piece of state is an instance attribute (floats, lists, numpy arrays): ``copy.deepcopy``
@@ -150,16 +153,16 @@ class ArcController:
         z = self.diff_theta.update(theta, dt)
         v = self.diff_x3.update(x3, dt)
         omega_est, acc_est, x3_rate = z[1], z[2], v[1]
-        # 2. surfaces (14), (15) with (44): e2 from the velocity estimate, s' from the estimates
+        # 2. errors and surface (14), (44): e2 from the velocity estimate
         xd, vd, ad, jd = self.reference.derivatives(t)
         e1 = theta - xd
         e2 = omega_est - vd
         s = e2 + lam * e1
-        # 3. shared activation vectors of the two input sets (32)
+        # 2. shared activation vectors of the two input sets (32)
         u_prev = self.u
         hx = self.layer_x.activate((theta, omega_est, x3))
         ho = self.layer_o.activate((theta, omega_est, x3, u_prev))
-        # 5. outputs (33), (39), (46) and observers (37)
+        # 3. outputs (33), (39), (46) and observers (37)
         nf1 = self.net_f1
         f1_hat = nf1.output(hx)
         df1_hat = self.net_df1.output(hx)
@@ -174,12 +177,13 @@ class ArcController:
             d1_rate = self.dob1.rate
         else:
             d1_hat = d2_hat = d1_rate = 0.0
+        # 4. sigma = s' + k s, (15)/(44)
         if self.sigma_model:
             s_dot = (x3 + f1_hat + d1_hat - ad) + lam * e2
         else:
             s_dot = (acc_est - ad) + lam * e2
         sigma = s_dot + k * s
-        # 4. adaptation laws (36), (40), (47)
+        # 5. adaptation laws (36), (40), (47), used from the next step on
         kappa1_term = 1.0 / p["kappa1"] if self.use_dob else 0.0
         nf1 = self.net_f1
         nf1.adapt(hx, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
