@@ -19,15 +19,18 @@ their rows compare one to one. ``sampled`` overrides the choice.
 
 Errors: a status worse than fmi2Warning raises ``SimulationError`` naming the instance, the FMI
 function, the time and what the FMU logged (captured per instance by an fmpy logger callback);
-``SimulationError.partial`` holds the rows completed before it. Ctrl-C raises
-``SimulationInterrupted`` the same way. Instances are always terminated and freed.
+``SimulationError.partial`` holds the rows completed before it. Ctrl-C ends the run after the
+current step with ``SimulationInterrupted``, the same way. Instances are always terminated
+and freed.
 """
 
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import tempfile
+import threading
 import time
 from collections import deque
 from collections.abc import Collection, Iterator, Mapping, Sequence
@@ -126,7 +129,16 @@ class _Instance:
         self.get_real = dll.fmi2GetReal
         self.set_real = dll.fmi2SetReal
         self.do_step = dll.fmi2DoStep
-        self.sampled = False
+        # the exchange plan, set by _wire before the loop
+        self.sampled = False  # recorded after its step (see the module docstring)
+        self.out_n = 0  # variables read after each step, into its slice of the shared array
+        self.out_vr: Any = None
+        self.out_ptr: Any = None
+        self.in_n = 0  # inputs set before each step, gathered from the shared array
+        self.in_vr: Any = None
+        self.in_src = np.empty(0, dtype=np.intp)
+        self.in_buf = np.empty(0)
+        self.in_ptr: Any = None
 
     def _logger(self, env: Any, instance: bytes, status: int, category: bytes, msg: bytes) -> None:
         self.log.append((int(status), (msg or b"").decode("utf-8", "replace")))
@@ -344,42 +356,8 @@ def _run(
         if name not in by_name:
             raise SimulationError(f"sampled: system '{system.name}' has no component '{name}'")
 
-    # What each instance reads: connected outputs and recorded variables; one flat array
-    # ``vals`` holds them all, each instance's part contiguous, read by one fmi2GetReal.
     record = list(record) if record is not None else _default_record(instances)
-    wanted: dict[str, list[str]] = {inst.name: [] for inst in instances}
-    for con in system.connections:
-        if con.start_connector not in wanted[con.start_element]:
-            wanted[con.start_element].append(con.start_connector)
-    for col in record:
-        comp, _, var = col.partition(".")
-        if comp not in by_name or not var:
-            raise SimulationError(f"record: '{col}' is not 'component.variable' of this system")
-        if var not in wanted[comp]:
-            wanted[comp].append(var)
-    index: dict[tuple[str, str], int] = {}
-    for inst in instances:
-        for var in wanted[inst.name]:
-            inst.real_vr(var, "record")
-            index[(inst.name, var)] = len(index)
-    vals = np.zeros(len(index))
-    for inst in instances:
-        names = wanted[inst.name]
-        lo = index[(inst.name, names[0])] if names else 0
-        inst.out_n = len(names)
-        inst.out_vr = (c_uint * max(1, len(names)))(*[inst.real_vr(v, "record") for v in names])
-        inst.out_ptr = vals[lo:].ctypes.data_as(POINTER(c_double))
-        feeds = [c for c in system.connections if c.end_element == inst.name]
-        inst.in_n = len(feeds)
-        inst.in_vr = (c_uint * max(1, len(feeds)))(
-            *[inst.real_vr(c.end_connector, "connection") for c in feeds]
-        )
-        inst.in_src = np.array(
-            [index[(c.start_element, c.start_connector)] for c in feeds], dtype=np.intp
-        )
-        inst.in_buf = np.zeros(len(feeds))
-        inst.in_ptr = inst.in_buf.ctypes.data_as(POINTER(c_double))
-        inst.sampled = inst.name in after
+    index, vals = _wire(system, instances, record, after)
 
     raw = np.empty((n + 1, len(index)))  # raw[j]: everything read after step j-1 (j=0: init)
     progress = [0]  # steps completed by every instance
@@ -407,9 +385,10 @@ def _run(
         )
 
     try:
-        _initialize(instances, values, overrides, t0, t0 + n * h)
-        raw[0] = vals
-        _loop(instances, vals, raw, order, h, t0, n, quiet, progress)
+        with _sigint_between_steps() as stop_requested:
+            _initialize(instances, values, overrides, t0, t0 + n * h)
+            raw[0] = vals
+            _loop(instances, vals, raw, order, h, t0, n, quiet, progress, stop_requested)
     except _StepFailure as fail:
         raise SimulationError(fail.message, result(fail.k, fail.message)) from None
     except KeyboardInterrupt:
@@ -454,6 +433,81 @@ def _initialize(
             )
 
 
+def _wire(
+    system: System, instances: list[_Instance], record: Sequence[str], after: Collection[str]
+) -> tuple[dict[tuple[str, str], int], np.ndarray]:
+    """Resolve value references and set up each instance's buffers; returns the position of
+    every read variable in the shared array ``vals``, and ``vals``.
+
+    Each instance reads its connected outputs and recorded variables with one fmi2GetReal
+    straight into its contiguous slice of ``vals``, and sets its inputs with one fmi2SetReal
+    from a buffer gathered out of ``vals`` (np.take with a precomputed index).
+    """
+    by_name = {inst.name: inst for inst in instances}
+    wanted: dict[str, list[str]] = {inst.name: [] for inst in instances}
+    for con in system.connections:
+        if con.start_connector not in wanted[con.start_element]:
+            wanted[con.start_element].append(con.start_connector)
+    for col in record:
+        comp, _, var = col.partition(".")
+        if comp not in by_name or not var:
+            raise SimulationError(f"record: '{col}' is not 'component.variable' of this system")
+        if var not in wanted[comp]:
+            wanted[comp].append(var)
+    index: dict[tuple[str, str], int] = {}
+    for inst in instances:
+        for var in wanted[inst.name]:
+            inst.real_vr(var, "record")
+            index[(inst.name, var)] = len(index)
+    vals = np.zeros(len(index))
+    for inst in instances:
+        names = wanted[inst.name]
+        lo = index[(inst.name, names[0])] if names else 0
+        inst.out_n = len(names)
+        inst.out_vr = (c_uint * max(1, len(names)))(*[inst.real_vr(v, "record") for v in names])
+        inst.out_ptr = vals[lo:].ctypes.data_as(POINTER(c_double))
+        feeds = [c for c in system.connections if c.end_element == inst.name]
+        inst.in_n = len(feeds)
+        inst.in_vr = (c_uint * max(1, len(feeds)))(
+            *[inst.real_vr(c.end_connector, "connection") for c in feeds]
+        )
+        inst.in_src = np.array(
+            [index[(c.start_element, c.start_connector)] for c in feeds], dtype=np.intp
+        )
+        inst.in_buf = np.zeros(len(feeds))
+        inst.in_ptr = inst.in_buf.ctypes.data_as(POINTER(c_double))
+        inst.sampled = inst.name in after
+
+    return index, vals
+
+
+@contextmanager
+def _sigint_between_steps() -> Iterator[list[bool]]:
+    """Defer Ctrl-C to the end of the current step.
+
+    Most of a run's time is spent inside the FMUs, and a KeyboardInterrupt raised in an FMU's
+    own Python code (pythonfmu runs in this interpreter) kills that instance with fmi2Fatal.
+    So the first SIGINT only sets the flag this yields, which the loop checks after each step;
+    a second one interrupts at once. Outside the main thread signals stay as they are.
+    """
+    flag = [False]
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def note(signum: int, frame: Any) -> None:
+        if flag[0]:
+            raise KeyboardInterrupt
+        flag[0] = True
+
+    signal.signal(signal.SIGINT, note)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class _StepFailure(Exception):
     def __init__(self, k: int, message: str) -> None:
         super().__init__(message)
@@ -475,8 +529,10 @@ def _loop(
     n: int,
     quiet: bool,
     progress: list[int],
+    stop_requested: list[bool],
 ) -> None:
-    """The step loop: no allocation, no name lookups; ``progress[0]`` counts completed steps."""
+    """The step loop: no allocation, no name lookups; ``progress[0]`` counts completed steps.
+    A Ctrl-C noted in ``stop_requested`` ends it between two steps (KeyboardInterrupt)."""
     from tqdm import tqdm
 
     disable = quiet or not sys.stderr.isatty()
@@ -509,5 +565,7 @@ def _loop(
                             raise _StepFailure(k, inst.failure("fmi2GetReal", t, status))
             raw[k + 1] = vals
             progress[0] = k + 1
+            if stop_requested[0]:
+                raise KeyboardInterrupt
             if k % chunk == 0:
                 bar.update(k + 1 - bar.n)
