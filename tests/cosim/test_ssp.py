@@ -144,3 +144,13 @@ def test_an_unreadable_package_is_one_clear_error(tmp_path: Path) -> None:
     bad.write_bytes(b"not a zip")
     with pytest.raises(SspError, match="bad.ssp: not a readable zip file"), open_ssp(bad):
         pass
+
+
+def test_a_package_validates_against_the_ssp_1_0_schemas(tiny_ssp: Path, tmp_path: Path) -> None:
+    from fmpy.ssp.ssd import read_ssd as fmpy_read_ssd
+    from fmpy.ssp.ssd import read_ssv as fmpy_read_ssv
+
+    fmpy_read_ssd(str(tiny_ssp), validate=True)  # raises on a schema violation
+    with zipfile.ZipFile(tiny_ssp) as zf:
+        zf.extract("parameters/plant_nominal.ssv", tmp_path)
+    fmpy_read_ssv(str(tmp_path / "parameters" / "plant_nominal.ssv"), validate=True)
