@@ -1,0 +1,93 @@
+"""Third-party hosts give our Jacobi master's run: the ARC loop on both scenarios over 2 s in
+libcosim (in process), the ecos CLI (a separate non-Python process) and ecos's engine through
+ecospy, each equal to ``ehss.master`` in Jacobi order to 1e-9 rad (the ecos CLI to the 6 decimals
+its CSV holds). The SSPs are the ones ``ehss build`` makes, from FMUs built from this tree."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ehss import hosts
+from ehss.packages import build_packages
+
+STOP = 2.0
+SCENARIOS = ("slow", "fast")
+TOL = 1e-9  # rad
+
+
+@pytest.fixture(scope="module")
+def ssps(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """arc_slow.ssp and arc_fast.ssp (with every other package ehss build makes)."""
+    out = tmp_path_factory.mktemp("ssp")
+    built = {p.stem: p for p in build_packages(fmu_dir, out).built}
+    return {s: built[f"arc_{s}"] for s in SCENARIOS}
+
+
+@pytest.fixture(scope="module")
+def master_runs(ssps: dict[str, Path]) -> dict[str, hosts.HostRun]:
+    return {s: hosts.run_master(ssps[s], STOP, order="jacobi") for s in SCENARIOS}
+
+
+def _run_or_skip(host: str, ssp: Path, scenario: str) -> hosts.HostRun:
+    """Skip only where the host's package cannot be installed (no wheel for this platform)."""
+    try:
+        return hosts.run_host(host, ssp, STOP, scenario)
+    except hosts.HostUnavailable as err:
+        if "ships Linux x86_64" in str(err):
+            pytest.skip(str(err))
+        raise
+
+
+def _check_rows(run: hosts.HostRun, ref: hosts.HostRun) -> None:
+    n = round(STOP / hosts.STEP)
+    assert len(run.time) == len(ref.time) == n
+    assert np.array_equal(run.time, ref.time)
+    assert np.max(np.abs(ref["plant.theta"])) > 0.1  # the loop tracked: not a row of zeros
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("host", ["libcosim", "ecospy"])
+def test_in_process_host_gives_the_jacobi_masters_theta_to_1e_9(
+    host: str, scenario: str, ssps: dict[str, Path], master_runs: dict[str, hosts.HostRun]
+) -> None:
+    ref = master_runs[scenario]
+    run = _run_or_skip(host, ssps[scenario], scenario)
+    _check_rows(run, ref)
+    assert hosts.max_theta_difference(run, ref) <= TOL
+    # the controller's columns align too (taken one sample later than the plant's)
+    for name in ("ctrl.e1", "ctrl.u"):
+        assert np.max(np.abs(run[name] - ref[name])) <= TOL, name
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_ecos_cli_gives_the_jacobi_masters_theta_to_its_csv_precision(
+    scenario: str, ssps: dict[str, Path], master_runs: dict[str, hosts.HostRun]
+) -> None:
+    ref = master_runs[scenario]
+    run = _run_or_skip("ecos", ssps[scenario], scenario)  # checks its CSV exists and holds N+1
+    _check_rows(run, ref)
+    assert hosts.max_theta_difference(run, ref) <= hosts.ECOS_CSV_RESOLUTION + TOL
+    # stronger: every value is our master's printed as ecos prints it ("%f"), digit for digit
+    for name in hosts.RECORD:
+        printed = np.array([float(f"{x:.6f}") for x in ref[name]])
+        assert np.array_equal(run[name], printed), name
+
+
+def test_ecos_without_the_libpython_preload_does_nothing_and_says_so(
+    ssps: dict[str, Path], tmp_path: Path
+) -> None:
+    """The known trap: without LD_PRELOAD ecos exits 0 having stepped nothing, so a run is
+    judged by its CSV, never by the exit status."""
+    try:
+        cmd = hosts.ecos_command(ssps["slow"], 0.05, hosts.STEP, "slow")
+        env = hosts.ecos_environment()
+    except hosts.HostUnavailable as err:
+        pytest.skip(str(err))
+    env.pop("LD_PRELOAD")
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    rows = sum(1 for p in tmp_path.glob("*.csv") for _ in p.open()) if proc.returncode == 0 else 0
+    assert rows < round(0.05 / hosts.STEP) + 2  # no complete run (typically no CSV at all)
