@@ -292,6 +292,8 @@ def simulate(
     the SSD's baseStepSize, else 1e-3 s; ``start``/``stop`` to its DefaultExperiment.
     ``record``: "component.variable" names (default: every Real output of every component).
     ``sampled``: components recorded after their step (default: see the module docstring).
+    ``descriptions``: the components' fmpy model descriptions, if already read by
+    ``ehss.ssp.check_fmus`` (else the system is checked here).
     """
     if order not in ORDERS:
         raise SimulationError(f"order must be one of {', '.join(ORDERS)}, not {order!r}")

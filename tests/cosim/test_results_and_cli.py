@@ -165,3 +165,10 @@ def test_ctrl_c_leaves_only_files_marked_incomplete_with_the_time_reached(
     assert doc["error"].startswith("interrupted at t = ")
     _, data = read_csv(out / "tiny_loop.incomplete.csv")
     assert data.shape[0] == doc["rows"] == round(doc["time_reached"] / 1e-3)
+
+
+def test_two_runs_of_the_same_package_write_identical_csvs(tiny_ssp: Path, tmp_path: Path) -> None:
+    for out in ("a", "b"):
+        assert main(["simulate", str(tiny_ssp), "--out", str(tmp_path / out), "--quiet"]) == 0
+    first = (tmp_path / "a" / "tiny_loop.csv").read_bytes()
+    assert first == (tmp_path / "b" / "tiny_loop.csv").read_bytes()
