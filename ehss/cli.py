@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+HOST_ROWS = ("master", "libcosim", "ecos", "ecospy", "master-gs")  # ehss.hosts_report.ROWS
+
 
 def _build(args: argparse.Namespace) -> int:
     from ehss.build import build_all
@@ -73,6 +75,23 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _hosts(args: argparse.Namespace) -> int:
+    from ehss.atomic import atomic_path
+    from ehss.hosts_report import ROWS, compare, disagreements, markdown
+
+    if not args.stop > 0:
+        raise ValueError(f"--stop {args.stop!r}: must be positive")
+    names = args.hosts or list(ROWS)
+    rows = compare(Path(args.fmus), args.stop, names, lambda m: print(m, file=sys.stderr))
+    text = markdown(rows, args.stop)
+    with atomic_path(Path(args.out) / "hosts.md") as tmp:
+        tmp.write_text(text)
+    print(text + f"\nwrote {Path(args.out) / 'hosts.md'}")
+    for problem in disagreements(rows):
+        print(f"ehss hosts: {problem}", file=sys.stderr)
+    return 1 if disagreements(rows) else 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ehss", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -103,6 +122,12 @@ def make_parser() -> argparse.ArgumentParser:
         help="variables to record (default: every output of every component)",
     )
     sim.set_defaults(run=_simulate)
+    hosts = sub.add_parser("hosts", help="every loop in our master, libcosim and ecos, compared")
+    hosts.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default: 10)")
+    hosts.add_argument("--out", default="results", help="folder of hosts.md (default: results)")
+    hosts.add_argument("--fmus", default="fmus", help="folder of the SSPs (default: fmus)")
+    hosts.add_argument("--hosts", nargs="+", choices=HOST_ROWS, help="default: all")
+    hosts.set_defaults(run=_hosts)
     plot = sub.add_parser("plot", help="plot a result CSV (e.g. from fmpy simulate) to a PNG")
     plot.add_argument("csv", help="result CSV: first column time, quoted header")
     plot.add_argument("--out", required=True, help="PNG file to write")

@@ -258,7 +258,10 @@ def run_ecos(ssp: Path, stop: float, parameter_set: str, step: float = STEP) -> 
     if n < 10:
         raise HostError("ecos: its CLI dies with SIGFPE when stopTime/stepSize < 10")
     _check_platform("ecos")
-    cmd = ecos_command(ssp, stop, step, parameter_set)
+    # ecos accumulates t += h and steps while t + h <= stopTime, so the roundoff of the sum
+    # decides the last step (to 1.0 s it makes 999 steps of 1 ms, to 2.0 s 2000): asked for
+    # stopTime = (n + 1/2) h it makes exactly n steps whatever the roundoff.
+    cmd = ecos_command(ssp, (n + 0.5) * step, step, parameter_set)
     env = ecos_environment()
     with tempfile.TemporaryDirectory(prefix="ehss_ecos_") as work:
         wall = time.perf_counter()

@@ -32,10 +32,10 @@ def master_runs(ssps: dict[str, Path]) -> dict[str, hosts.HostRun]:
     return {s: hosts.run_master(ssps[s], STOP, order="jacobi") for s in SCENARIOS}
 
 
-def _run_or_skip(host: str, ssp: Path, scenario: str) -> hosts.HostRun:
+def _run_or_skip(host: str, ssp: Path, scenario: str, stop: float = STOP) -> hosts.HostRun:
     """Skip only where the host's package cannot be installed (no wheel for this platform)."""
     try:
-        return hosts.run_host(host, ssp, STOP, scenario)
+        return hosts.run_host(host, ssp, stop, scenario)
     except hosts.HostUnavailable as err:
         if "ships Linux x86_64" in str(err):
             pytest.skip(str(err))
@@ -75,6 +75,15 @@ def test_ecos_cli_gives_the_jacobi_masters_theta_to_its_csv_precision(
     for name in hosts.RECORD:
         printed = np.array([float(f"{x:.6f}") for x in ref[name]])
         assert np.array_equal(run[name], printed), name
+
+
+def test_ecos_makes_every_step_of_a_run_whose_last_step_its_time_sum_would_drop(
+    ssps: dict[str, Path],
+) -> None:
+    """To stopTime 0.05 s ecos's accumulated time makes 49 steps of 1 ms; run_ecos asks for
+    (n + 1/2) h and gets the 50 that our master makes."""
+    run = _run_or_skip("ecos", ssps["slow"], "slow", stop=0.05)
+    assert len(run.time) == 50
 
 
 def test_ecos_without_the_libpython_preload_does_nothing_and_says_so(

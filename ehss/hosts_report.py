@@ -1,0 +1,139 @@
+"""``ehss hosts``: every controller and scenario loop in every host, side by side.
+
+For each SSP package ``<controller>_<scenario>.ssp`` of ``ssp/packages.toml`` it runs our
+master in Jacobi order (the reference of the comparison), libcosim, the ecos CLI and ecospy
+(``ehss.hosts``), plus our master in Gauss-Seidel order for scale (no loop delay: it is not
+expected to equal the Jacobi hosts). Per run: ``tracking_metrics`` (62)-(64) of e1 and u, the
+max |theta - theta_master| [rad] and the wall time [s] from loading the package to having the
+recorded values.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from ehss import hosts
+from ehss.metrics import tracking_metrics
+from ehss.packages import load_table
+
+REFERENCE = "master"
+ROWS = ("master", "libcosim", "ecos", "ecospy", "master-gs")
+LABELS = {
+    "master": "master (Jacobi, fmpy)",
+    "libcosim": "libcosim (libcosimpy)",
+    "ecos": "ecos CLI",
+    "ecospy": "ecos engine (ecospy)",
+    "master-gs": "master (Gauss-Seidel)",
+}
+
+
+@dataclass
+class Row:
+    """One loop in one host: metrics, theta difference to the reference, wall time; or why not."""
+
+    loop: str
+    host: str
+    metrics: dict[str, float] | None = None
+    theta_diff: float | None = None
+    wall_time: float | None = None
+    resolution: float = 0.0
+    problem: str | None = None
+
+
+def _run(host: str, ssp: Path, stop: float, scenario: str) -> hosts.HostRun:
+    if host == "master-gs":
+        return hosts.run_master(ssp, stop, order="gs")
+    return hosts.run_host(host, ssp, stop, scenario)
+
+
+def compare(
+    fmus: Path,
+    stop: float,
+    host_names: Sequence[str] = ROWS,
+    progress: Callable[[str], None] | None = None,
+) -> list[Row]:
+    """Run every package of the table found in ``fmus`` to ``stop`` in every host."""
+    table = load_table()
+    rows: list[Row] = []
+    for controller in table["controllers"]:
+        for scenario in table["scenarios"]:
+            loop = f"{controller}_{scenario}"
+            ssp = Path(fmus) / f"{loop}.ssp"
+            if not ssp.is_file():
+                raise hosts.HostError(f"{ssp} not found: run `ehss build` first")
+            ref = hosts.run_master(ssp, stop) if REFERENCE in host_names else None
+            for host in host_names:
+                if progress:
+                    progress(f"{loop}: {host}")
+                rows.append(_row(loop, host, ssp, stop, scenario, ref))
+    return rows
+
+
+def _row(
+    loop: str, host: str, ssp: Path, stop: float, scenario: str, ref: hosts.HostRun | None
+) -> Row:
+    try:
+        run = ref if host == REFERENCE and ref is not None else _run(host, ssp, stop, scenario)
+    except hosts.HostError as err:
+        return Row(loop, host, problem=str(err))
+    return Row(
+        loop,
+        host,
+        metrics=tracking_metrics(run["ctrl.e1"], run["ctrl.u"]),
+        theta_diff=hosts.max_theta_difference(run, ref) if ref is not None else None,
+        wall_time=run.wall_time,
+        resolution=run.resolution,
+    )
+
+
+def _num(value: float | None, fmt: str) -> str:
+    if value is None or not math.isfinite(value):
+        return "-"
+    return format(value, fmt)
+
+
+def markdown(rows: Sequence[Row], stop: float) -> str:
+    """The comparison as a Markdown document."""
+    lines = [
+        f"# Hosts: every loop in every host, {stop:g} s",
+        "",
+        "Made by `ehss hosts --stop "
+        f"{stop:g}` (docs/hosts.md). |dtheta| = max_k |theta(t_k) - theta_master(t_k)| against "
+        "our master in Jacobi order, the order of libcosim and ecos. The ecos CLI's CSV holds 6 "
+        "decimals (|dtheta| <= 5e-7 rad is its rounding). Gauss-Seidel has no loop delay and "
+        "differs by design. Metrics: eqs. (62)-(64) of |e1| in degrees, max |u| and the "
+        "chattering index mean |u[k+1] - 2 u[k] + u[k-1]|. Wall time: load to recorded values.",
+        "",
+        "| loop | host | max abs dtheta [rad] | wall [s] | M_e [deg] | mu_e [deg] | sigma_e [deg] "
+        "| max abs u [V] | chattering [V] |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for row in rows:
+        label = LABELS.get(row.host, row.host)
+        if row.problem is not None:
+            lines.append(f"| {row.loop} | {label} | {row.problem} | | | | | | |")
+            continue
+        m = row.metrics or {}
+        lines.append(
+            f"| {row.loop} | {label} | {_num(row.theta_diff, '.3g')} | "
+            f"{_num(row.wall_time, '.2f')} | {_num(m.get('max_deg'), '.4f')} | "
+            f"{_num(m.get('mean_deg'), '.4f')} | {_num(m.get('std_deg'), '.4f')} | "
+            f"{_num(m.get('max_abs_u'), '.4f')} | {_num(m.get('chattering_v'), '.3g')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def disagreements(rows: Sequence[Row]) -> list[str]:
+    """Jacobi hosts that failed or differ from our master by more than their resolution."""
+    bad = []
+    for row in rows:
+        if row.host == "master-gs":
+            continue
+        if row.problem is not None:
+            bad.append(f"{row.loop} {row.host}: {row.problem}")
+        elif row.theta_diff is not None and row.theta_diff > row.resolution + 1e-9:
+            bad.append(f"{row.loop} {row.host}: |dtheta| = {row.theta_diff:.3g} rad")
+    return bad
