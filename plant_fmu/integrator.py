@@ -33,7 +33,7 @@ E1, E3, E4, E5, E6, E7 = (
 )
 C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
 
-MAX_SWITCHES_PER_CALL = 64
+MAX_SWITCHES_PER_CALL = 1000
 ROOT_TIME_TOL = 1e-13  # [s] switching times are located to this
 
 
@@ -44,7 +44,7 @@ class SwitchedSystem(Protocol):
 
     def switching_function(self, t: float, state: State, mode: int) -> float: ...
 
-    def next_mode(self, t: float, state: State, mode: int) -> tuple[State, int]: ...
+    def next_mode(self, t: float, state: State, mode: int, held: bool) -> tuple[State, int]: ...
 
 
 class DormandPrince:
@@ -141,13 +141,16 @@ class DormandPrince:
                 continue
             # accepted: grow the next step by the standard controller
             grow = 5.0 if err < 1e-10 else min(5.0, 0.9 * err**-0.2)
-            if sys.switching_function(t + h, y_new, mode) < 0.0 and switches < (
-                MAX_SWITCHES_PER_CALL
-            ):
+            if sys.switching_function(t + h, y_new, mode) < 0.0:
+                switches += 1
+                if switches > MAX_SWITCHES_PER_CALL:
+                    raise FloatingPointError(
+                        f"plant integrator: more than {MAX_SWITCHES_PER_CALL} friction mode "
+                        f"switches in one step at t = {t!r}"
+                    )
                 tau, y_new = self._locate_switch(sys, t, y, h, u, mode)
                 t = t + tau
-                y, mode = sys.next_mode(t, y_new, mode)
-                switches += 1
+                y, mode = sys.next_mode(t, y_new, mode, tau > 0.0)
                 h_next = max(h, 1e-8)
                 continue
             t += h
@@ -164,8 +167,18 @@ class DormandPrince:
         hi = h
         y_hi, _ = self.trial(sys, t, y, hi, u, mode)
         g_hi = sys.switching_function(t + hi, y_hi, mode)
-        if g_lo <= 0.0:  # the mode is already over at the start
-            return 0.0, y
+        if g_lo <= 0.0:
+            # Starting on the boundary (omega = 0 just after a switch): the mode may hold for a
+            # while (the root is inside) or not at all. Look for a point where it holds.
+            probe = hi
+            while g_lo <= 0.0 and probe > ROOT_TIME_TOL:
+                probe *= 0.25
+                y_probe, _ = self.trial(sys, t, y, probe, u, mode)
+                g_probe = sys.switching_function(t + probe, y_probe, mode)
+                if g_probe > 0.0:
+                    lo, g_lo = probe, g_probe
+            if g_lo <= 0.0:  # the mode does not hold at all from here
+                return 0.0, y
         side = 0
         for _ in range(60):
             if hi - lo <= ROOT_TIME_TOL:

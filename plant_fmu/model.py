@@ -181,13 +181,19 @@ class EhssPlant:
             return self._static_friction - abs(self.driving_torque(t, state[2]))
         return mode * state[1]
 
-    def next_mode(self, t: float, state: tuple[float, float, float], mode: int) -> tuple:
-        """The state and mode just after a switch found by the integrator."""
+    def next_mode(
+        self, t: float, state: tuple[float, float, float], mode: int, held: bool
+    ) -> tuple[tuple[float, float, float], int]:
+        """The state and mode just after a switch found by the integrator.
+
+        ``held`` is False when mode ``mode`` did not hold for any time at all from ``state``:
+        then a slip that cannot start (the torque balance tips back within the step) sticks.
+        """
         if mode == STICK:
             torque = self.driving_torque(t, state[2])
             return state, 1 if torque > 0.0 else -1
         at_rest = (state[0], 0.0, state[2])  # slip ended: velocity reached zero
         new_mode = self.mode_at_rest(t, state[2])
-        if new_mode == mode:  # still pushed the same way: no reversal, keep slipping
-            return at_rest, mode
+        if new_mode == mode and not held:
+            return at_rest, STICK
         return at_rest, new_mode

@@ -103,3 +103,13 @@ def test_non_physical_parameter_is_rejected_by_name(name: str, value: float) -> 
 def test_unknown_parameter_is_rejected() -> None:
     with pytest.raises(ValueError, match="unknown plant parameter"):
         EhssPlant(mass=1.0)
+
+
+@pytest.mark.parametrize("c_f", [0.0, 100.0])
+def test_bang_bang_input_at_every_step_integrates(c_f: float) -> None:
+    """A chattering controller (u = +-10 V alternating each 1 ms step) drives the load through
+    many reversals near the static friction limit: every step must still integrate."""
+    plant = EhssPlant(c_f=c_f)
+    for k in range(3000):
+        plant.step(k * 1e-3, 1e-3, 10.0 if (k // 3) % 2 else -10.0)
+    assert abs(plant.p_L) <= plant.params["P_s"] and math.isfinite(plant.theta)
