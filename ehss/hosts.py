@@ -93,12 +93,15 @@ def run_master(
     ssp: Path, stop: float, step: float = STEP, order: str = "jacobi", **kwargs: object
 ) -> HostRun:
     """Our master (ehss.master on fmpy) in ``order``; wall time from opening the package."""
-    from ehss.master import simulate_ssp
+    from ehss.master import SimulationError, simulate_ssp
 
     wall = time.perf_counter()
-    result = simulate_ssp(
-        Path(ssp), order=order, stop=stop, step=step, record=RECORD, quiet=True, **kwargs
-    )
+    try:
+        result = simulate_ssp(
+            Path(ssp), order=order, stop=stop, step=step, record=RECORD, quiet=True, **kwargs
+        )
+    except SimulationError as err:
+        raise HostError(f"master ({order}): {err}") from None
     wall = time.perf_counter() - wall
     return HostRun(
         host="master" if order == "jacobi" else f"master-{order}",

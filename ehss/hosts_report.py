@@ -41,6 +41,7 @@ class Row:
     wall_time: float | None = None
     resolution: float = 0.0
     problem: str | None = None
+    run: hosts.HostRun | None = None
 
 
 def _run(host: str, ssp: Path, stop: float, scenario: str) -> hosts.HostRun:
@@ -64,11 +65,16 @@ def compare(
             ssp = Path(fmus) / f"{loop}.ssp"
             if not ssp.is_file():
                 raise hosts.HostError(f"{ssp} not found: run `ehss build` first")
-            ref = hosts.run_master(ssp, stop) if REFERENCE in host_names else None
-            for host in host_names:
+            ref: hosts.HostRun | None = None  # our Jacobi master's run, stepped first
+            for host in sorted(host_names, key=lambda h: h != REFERENCE):
                 if progress:
                     progress(f"{loop}: {host}")
-                rows.append(_row(loop, host, ssp, stop, scenario, ref))
+                row = _row(loop, host, ssp, stop, scenario, ref)
+                rows.append(row)
+                if host == REFERENCE:
+                    ref = row.run
+    for row in rows:
+        row.run = None  # keep the numbers, not the series
     return rows
 
 
@@ -76,7 +82,7 @@ def _row(
     loop: str, host: str, ssp: Path, stop: float, scenario: str, ref: hosts.HostRun | None
 ) -> Row:
     try:
-        run = ref if host == REFERENCE and ref is not None else _run(host, ssp, stop, scenario)
+        run = _run(host, ssp, stop, scenario)
     except hosts.HostError as err:
         return Row(loop, host, problem=str(err))
     return Row(
@@ -86,6 +92,7 @@ def _row(
         theta_diff=hosts.max_theta_difference(run, ref) if ref is not None else None,
         wall_time=run.wall_time,
         resolution=run.resolution,
+        run=run,
     )
 
 
