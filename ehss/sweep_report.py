@@ -1,0 +1,312 @@
+"""The report of a robustness sweep: per loop and scenario the distribution of the maximum
+tracking error M_e (box plot, PNG), the failure rate and the worst sample with its parameters.
+
+Written from ``out/samples.csv`` alone (ehss.sweep), so it can be made again at any time, also
+of a partial sweep: ``summary.csv`` (one row per loop and scenario), ``max_error.png`` and
+``report.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ehss.atomic import atomic_path
+from ehss.sweep import TABLE, nominal_plant, read_table, sorted_rows
+from ehss.sweep_spec import SweepSpec
+
+LABELS = {"arc": "ARC", "rbf_smc": "RBF-SMC", "eso_bc": "ESO-BC", "pid": "PID"}
+SUMMARY_COLUMNS = (
+    "loop",
+    "scenario",
+    "samples",
+    "diverged",
+    "failure_rate",
+    "M_e_median_deg",
+    "M_e_p95_deg",
+    "M_e_max_deg",
+    "mu_e_median_deg",
+    "sigma_e_median_deg",
+    "max_abs_u_median",
+    "worst_sample",
+    "worst_status",
+    "worst_M_e_deg",
+)
+
+
+def _label(loop: str) -> str:
+    return LABELS.get(loop, loop)
+
+
+def _worst(rows: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
+    """A failed sample before a diverged one before the largest M_e (NaN counts as largest)."""
+    rank = {"failed": 2, "diverged": 1, "ok": 0}
+
+    def key(r: Mapping[str, Any]) -> tuple[int, float]:
+        m = r["M_e_deg"]
+        return rank[r["status"]], math.inf if math.isnan(m) else m
+
+    return max(rows, key=key)
+
+
+def summarize(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> list[dict[str, Any]]:
+    """One row per loop and scenario with samples: failure rate (``diverged`` / samples), the
+    median, 95th percentile and maximum of M_e over the samples that did not diverge, medians
+    of mu_e, sigma_e and max |u|, and the worst sample."""
+    summary = []
+    for loop in spec.loops:
+        for scen in spec.scenarios:
+            group = [r for r in rows if r["loop"] == loop and r["scenario"] == scen]
+            if not group:
+                continue
+            ok = [r for r in group if not r["diverged"]]
+
+            def stat(col: str, q: float, ok: list = ok) -> float:
+                vals = [r[col] for r in ok]
+                return float(np.percentile(vals, q)) if vals else math.nan
+
+            worst = _worst(group)
+            n_div = sum(bool(r["diverged"]) for r in group)
+            summary.append(
+                {
+                    "loop": loop,
+                    "scenario": scen,
+                    "samples": len(group),
+                    "diverged": n_div,
+                    "failure_rate": n_div / len(group),
+                    "M_e_median_deg": stat("M_e_deg", 50),
+                    "M_e_p95_deg": stat("M_e_deg", 95),
+                    "M_e_max_deg": stat("M_e_deg", 100),
+                    "mu_e_median_deg": stat("mu_e_deg", 50),
+                    "sigma_e_median_deg": stat("sigma_e_deg", 50),
+                    "max_abs_u_median": stat("max_abs_u", 50),
+                    "worst_sample": worst["sample"],
+                    "worst_status": worst["status"],
+                    "worst_M_e_deg": worst["M_e_deg"],
+                }
+            )
+    return summary
+
+
+def plot_max_error(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, target: Path) -> Path:
+    """Box plot of M_e per loop, one box per scenario, samples that did not diverge (log
+    scale; the diverged count is written above each box)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    n_s = len(spec.scenarios)
+    width = 0.8 / n_s
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.8 * len(spec.loops) * n_s), 4.5))
+    try:
+        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for j, scen in enumerate(spec.scenarios):
+            data, pos, notes = [], [], []
+            for i, loop in enumerate(spec.loops):
+                group = [r for r in rows if r["loop"] == loop and r["scenario"] == scen]
+                vals = [r["M_e_deg"] for r in group if not r["diverged"]]
+                if not group:
+                    continue
+                data.append(vals or [math.nan])
+                pos.append(i + (j - (n_s - 1) / 2) * width)
+                notes.append(sum(bool(r["diverged"]) for r in group))
+            if not data:
+                continue
+            box = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True)
+            for patch in box["boxes"]:
+                patch.set_facecolor(colors[j % len(colors)])
+                patch.set_alpha(0.6)
+            box["boxes"][0].set_label(scen)
+            for x, n in zip(pos, notes, strict=True):
+                if n:
+                    ax.annotate(
+                        f"{n} diverged",
+                        (x, 1.0),
+                        xycoords=("data", "axes fraction"),
+                        ha="center",
+                        va="bottom",
+                        fontsize=8,
+                        color="red",
+                    )
+        ax.set_xticks(range(len(spec.loops)), [_label(loop) for loop in spec.loops])
+        ax.set_yscale("log")
+        ax.set_ylabel("M_e = max |e1| [deg]")
+        ax.set_title(f"{spec.name}: max tracking error per sample (true position)", pad=14)
+        ax.grid(True, which="both", axis="y", alpha=0.3)
+        ax.legend(loc="upper left")
+        fig.tight_layout()
+        with atomic_path(Path(target)) as tmp:
+            fig.savefig(tmp, format="png", dpi=110)
+    finally:
+        plt.close(fig)
+    return Path(target)
+
+
+def _g(value: float, digits: int = 3) -> str:
+    return "-" if isinstance(value, float) and math.isnan(value) else f"{value:.{digits}g}"
+
+
+def results_table(summary: Sequence[Mapping[str, Any]]) -> str:
+    """The per-loop Markdown table of ``summarize``."""
+    lines = [
+        "| controller | trajectory | samples | diverged | failure rate | M_e median [deg] "
+        "| M_e p95 [deg] | M_e max [deg] | mu_e median [deg] | max abs u median [V] |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for s in summary:
+        lines.append(
+            f"| {_label(s['loop'])} | {s['scenario']} | {s['samples']} | {s['diverged']} "
+            f"| {100 * s['failure_rate']:.1f} % | {_g(s['M_e_median_deg'])} "
+            f"| {_g(s['M_e_p95_deg'])} | {_g(s['M_e_max_deg'])} | {_g(s['mu_e_median_deg'])} "
+            f"| {_g(s['max_abs_u_median'])} |"
+        )
+    return "\n".join(lines)
+
+
+def worst_table(
+    rows: Sequence[Mapping[str, Any]],
+    summary: Sequence[Mapping[str, Any]],
+    spec: SweepSpec,
+    nominal: Mapping[str, Mapping[str, float]],
+) -> str:
+    """The worst sample of each loop and scenario with its parameters (and their deviation
+    from the nominal, in %)."""
+    drawn = [d.name for d in spec.parameters if d.kind != "constant"]
+    head = " | ".join(f"{name}" for name in drawn)
+    lines = [
+        f"| controller | trajectory | sample | status | M_e [deg] | {head} |",
+        "| --- | --- | ---: | --- | ---: |" + " ---: |" * len(drawn),
+    ]
+    for s in summary:
+        row = next(
+            r
+            for r in rows
+            if (r["loop"], r["scenario"], r["sample"])
+            == (s["loop"], s["scenario"], s["worst_sample"])
+        )
+        nom = nominal.get(f"{s['loop']}_{s['scenario']}", {})
+        cells = []
+        for name in drawn:
+            dev = (row[name] / nom[name] - 1) * 100 if nom.get(name) else math.nan
+            cells.append(
+                f"{row[name]:.4g} ({dev:+.1f} %)" if math.isfinite(dev) else _g(row[name], 4)
+            )
+        lines.append(
+            f"| {_label(s['loop'])} | {s['scenario']} | {s['worst_sample']} | {row['status']} "
+            f"| {_g(row['M_e_deg'])} | " + " | ".join(cells) + " |"
+        )
+    return "\n".join(lines)
+
+
+def _wall_time(out: Path) -> tuple[float, list[str]]:
+    path = out / "runs.jsonl"
+    if not path.is_file():
+        return math.nan, []
+    runs = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line]
+    runs = [r for r in runs if r["ran"] > 0]
+    return sum(r["wall_s"] for r in runs), sorted({r["engine"] for r in runs})
+
+
+def write_report(spec: SweepSpec, out: Path) -> list[Path]:
+    """Write ``summary.csv``, ``max_error.png`` and ``report.md`` of the sweep in ``out``."""
+    out = Path(out)
+    rows = sorted_rows(read_table(out / TABLE), spec)
+    if not rows:
+        raise ValueError(f"{out / TABLE}: no sample is done yet")
+    summary = summarize(rows, spec)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, SUMMARY_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(summary)
+    with atomic_path(out / "summary.csv") as tmp:
+        tmp.write_text(buf.getvalue(), encoding="utf-8")
+    png = plot_max_error(rows, spec, out / "max_error.png")
+    nominal = {}
+    for loop, scen in {(r["loop"], r["scenario"]) for r in rows}:
+        frozen = out / "packages" / f"{loop}_{scen}.ssp"
+        if frozen.is_file():
+            nominal[f"{loop}_{scen}"] = nominal_plant(frozen, scen)
+    total = spec.samples * len(spec.loops) * len(spec.scenarios)
+    wall, engines = _wall_time(out)
+    run_s = sum(r["wall_s"] for r in rows)
+    dists = ", ".join(f"{d.name} {d.describe()}" for d in spec.parameters)
+    text = "\n".join(
+        [
+            f"# Sweep `{spec.name}`",
+            "",
+            f"Spec: `{spec.source or spec.name}`; seed {spec.seed}; {len(rows)} of {total} "
+            f"samples done; {dists}; diverged: FMU error or M_e > {spec.diverged_deg:g} deg. "
+            "Errors are of the true position, plant.theta_true - ctrl.theta_ref.",
+            "",
+            f"Wall time {wall:.0f} s ({', '.join(engines) or 'unknown engine'}); the runs "
+            f"themselves {run_s:.0f} s of process time, {run_s / len(rows):.2f} s per run.",
+            "",
+            "## Per controller and trajectory",
+            "",
+            results_table(summary),
+            "",
+            f"![max tracking error]({png.name})",
+            "",
+            "## Worst sample of each",
+            "",
+            worst_table(rows, summary, spec, nominal),
+            "",
+        ]
+    )
+    with atomic_path(out / "report.md") as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return [out / "summary.csv", png, out / "report.md"]
+
+
+def sweep_and_report(
+    spec_path: Path,
+    out: Path | None = None,
+    fmus: Path = Path("fmus"),
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    restart: bool = False,
+    progress: bool = True,
+    report_only: bool = False,
+) -> int:
+    """What ``ehss sweep`` does: run (or resume) the sweep of the spec at ``spec_path`` into
+    ``out`` (default ``results/sweeps/<name>``), then write its report and print the table.
+    Returns the exit status: 0, or 130 when interrupted (what was done is kept)."""
+    import sys
+
+    from ehss.sweep import read_spec, run_sweep
+
+    spec = read_spec(Path(spec_path))
+    out = Path(out) if out is not None else Path("results") / "sweeps" / spec.name
+    status = 0
+    if not report_only:
+        done = run_sweep(
+            spec,
+            out,
+            Path(fmus),
+            workers=workers,
+            scheduler=scheduler,
+            restart=restart,
+            progress=progress,
+        )
+        print(
+            f"ehss sweep: {done.ran} runs in {done.wall_s:.1f} s ({done.engine}); "
+            f"{done.done_before + done.ran} of {done.total} samples in {done.table}",
+            file=sys.stderr,
+        )
+        if done.interrupted:
+            print("ehss sweep: interrupted; rerun the same command to resume", file=sys.stderr)
+            status = 130
+    paths = write_report(spec, out)
+    print(results_table(summarize(sorted_rows(read_table(out / TABLE), spec), spec)))
+    for path in paths:
+        print(path)
+    return status
