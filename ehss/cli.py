@@ -92,6 +92,21 @@ def _hosts(args: argparse.Namespace) -> int:
     return 1 if disagreements(rows) else 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from ehss.sweep_report import sweep_and_report
+
+    return sweep_and_report(
+        Path(args.spec),
+        Path(args.out) if args.out else None,
+        Path(args.fmus),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        restart=args.restart,
+        progress=not args.quiet,
+        report_only=args.report_only,
+    )
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ehss", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -132,6 +147,16 @@ def make_parser() -> argparse.ArgumentParser:
     plot.add_argument("csv", help="result CSV: first column time, quoted header")
     plot.add_argument("--out", required=True, help="PNG file to write")
     plot.set_defaults(run=_plot)
+    sweep = sub.add_parser("sweep", help="robustness sweep: seeded runs of a spec, resumable")
+    sweep.add_argument("spec", help="sweep spec, TOML or YAML (e.g. ssp/sweeps/robustness.toml)")
+    sweep.add_argument("--out", help="output folder (default: results/sweeps/<spec name>)")
+    sweep.add_argument("--fmus", default="fmus", help="folder of the SSPs (default: fmus)")
+    sweep.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
+    sweep.add_argument("--restart", action="store_true", help="discard earlier results in --out")
+    sweep.add_argument("--report-only", action="store_true", help="only rewrite the report")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(run=_sweep)
     return parser
 
 
