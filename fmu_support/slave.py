@@ -126,6 +126,19 @@ class TableSlave(Fmi2Slave):
                 ),
                 s.unit,
             )
+        big = sys.float_info.max  # finite bounds: an infinity fails the fast path's test too
+        self._input_by_vr = {
+            v.value_reference: (
+                v.name,
+                max(self._ranges[v.name][0], -big),
+                min(self._ranges[v.name][1], big),
+            )
+            for v in self.vars.values()
+            if v.name in self._ranges
+        }
+        self._real_names: dict[int, str] = {
+            v.value_reference: v.name for v in self.vars.values() if isinstance(v, Real)
+        }
         self._phase = "instantiated"
         self._rejected: dict[str, str] = {}  # parameter -> why its last setting was refused
         self._next_ns: int | None = None
@@ -216,30 +229,51 @@ class TableSlave(Fmi2Slave):
         self._guarded("fmi2ExitInitializationMode", run)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        def run() -> bool:
-            if self._phase != "initialized":
-                raise FmuError(
-                    f"fmi2DoStep in phase '{self._phase}': initialize first (Illegal call sequence)"
-                )
-            if not (math.isfinite(step_size) and step_size > 0.0):
-                raise FmuError(f"communicationStepSize = {step_size!r} must be > 0 and finite")
-            if not math.isfinite(current_time):
-                raise FmuError(f"currentCommunicationPoint = {current_time!r} is not finite")
+        # The hot path: a few comparisons, then the core. Inputs were checked when set.
+        try:
             start_ns = round(current_time * _NS)
-            if self._next_ns is not None and start_ns != self._next_ns:
-                raise FmuError(
-                    f"currentCommunicationPoint = {current_time!r} s is not the end of the "
-                    f"last step ({self._next_ns / _NS!r} s)"
-                )
-            self._check_inputs()
-            t0 = snap(current_time)
-            end_ns = round((current_time + step_size) * _NS)
-            self.advance(t0, end_ns / _NS - t0)
-            self._next_ns = end_ns
-            self.publish()
-            return True
+            if (
+                self._phase == "initialized"
+                and start_ns == self._next_ns
+                and 0.0 < step_size < math.inf
+            ):
+                end_ns = round((current_time + step_size) * _NS)
+                t0 = start_ns / _NS
+                self.advance(t0, end_ns / _NS - t0)
+                self._next_ns = end_ns
+                self.publish()
+                return True
+        except Exception:  # noqa: S110 - the checked path below reports it
+            pass
+        return bool(
+            self._guarded(
+                "fmi2DoStep", lambda: self._checked_step(current_time, step_size), default=False
+            )
+        )
 
-        return bool(self._guarded("fmi2DoStep", run, default=False))
+    def _checked_step(self, current_time: float, step_size: float) -> bool:
+        """doStep with every check spelled out: the path that explains what is wrong."""
+        if self._phase != "initialized":
+            raise FmuError(
+                f"fmi2DoStep in phase '{self._phase}': initialize first (Illegal call sequence)"
+            )
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            raise FmuError(f"communicationStepSize = {step_size!r} must be > 0 and finite")
+        if not math.isfinite(current_time):
+            raise FmuError(f"currentCommunicationPoint = {current_time!r} is not finite")
+        start_ns = round(current_time * _NS)
+        if self._next_ns is not None and start_ns != self._next_ns:
+            raise FmuError(
+                f"currentCommunicationPoint = {current_time!r} s is not the end of the "
+                f"last step ({self._next_ns / _NS!r} s)"
+            )
+        self._check_inputs()
+        t0 = snap(current_time)
+        end_ns = round((current_time + step_size) * _NS)
+        self.advance(t0, end_ns / _NS - t0)
+        self._next_ns = end_ns
+        self.publish()
+        return True
 
     def terminate(self) -> None:
         self._phase = "terminated"
@@ -259,6 +293,21 @@ class TableSlave(Fmi2Slave):
     # -- variable access ----------------------------------------------------------------------
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
+        # The hot path: inputs within their range (a NaN fails the comparison).
+        inputs = self._input_by_vr
+        try:
+            fast = True
+            for vr, value in zip(vrs, values, strict=True):
+                entry = inputs.get(vr)
+                if entry is None or not entry[1] <= value <= entry[2]:
+                    fast = False
+                    break
+            if fast:
+                for vr, value in zip(vrs, values, strict=True):
+                    setattr(self, inputs[vr][0], value)
+                return
+        except Exception:  # noqa: S110 - the checked path below reports it
+            pass
         self._guarded("fmi2SetReal", lambda: self._set(vrs, values, Real))
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
@@ -287,6 +336,12 @@ class TableSlave(Fmi2Slave):
             var.setter(value)
 
     def get_real(self, vrs: list[int]) -> list[float]:
+        try:  # the hot path
+            names = self._real_names
+            return [float(getattr(self, names[vr])) for vr in vrs]
+        except Exception:  # noqa: S110 - the checked path below reports it
+            pass
+
         def run() -> list[float]:
             out = []
             for vr in vrs:
