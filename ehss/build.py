@@ -170,6 +170,9 @@ def build_fmu(spec: FmuSpec, dest: Path, shim: Path) -> Path:
             sys.modules.pop(spec.model_identifier, None)
     fmu = Path(fmu)
     _swap_in_shim(fmu, spec, shim)
+    from ehss.reference import ship  # reference/ results into documentation/ and beside
+
+    ship(fmu, spec.model_identifier)
     return fmu
 
 

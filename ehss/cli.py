@@ -92,6 +92,29 @@ def _hosts(args: argparse.Namespace) -> int:
     return 1 if disagreements(rows) else 0
 
 
+def _validate(args: argparse.Namespace) -> int:
+    from ehss.validate import parse_start_values, report, validate_fmu
+
+    checks = validate_fmu(
+        Path(args.fmu),
+        inputs=Path(args.inputs) if args.inputs else None,
+        reference=Path(args.reference) if args.reference else None,
+        start_values=parse_start_values(args.start_values),
+    )
+    return report({Path(args.fmu).name: checks})
+
+
+def _reference(args: argparse.Namespace) -> int:
+    from ehss.reference import check_all, update
+    from ehss.validate import report
+
+    if args.update:
+        for path in update(Path(args.fmus)):
+            print(path)
+        return 0
+    return report(check_all(Path(args.fmus)))
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from ehss.sweep_report import sweep_and_report
 
@@ -143,6 +166,16 @@ def make_parser() -> argparse.ArgumentParser:
     hosts.add_argument("--fmus", default="fmus", help="folder of the SSPs (default: fmus)")
     hosts.add_argument("--hosts", nargs="+", choices=HOST_ROWS, help="default: all")
     hosts.set_defaults(run=_hosts)
+    val = sub.add_parser("validate", help="simulate an FMU with fmpy, check it against references")
+    val.add_argument("fmu", help="the FMU")
+    val.add_argument("--inputs", help="input CSV (default: the reference's, else the FMU's own)")
+    val.add_argument("--reference", help="reference CSV (default: the FMU's own)")
+    val.add_argument("--start-values", nargs="+", metavar="NAME VALUE", help="as fmpy's")
+    val.set_defaults(run=_validate)
+    ref = sub.add_parser("reference", help="check the FMUs against reference/ (or --update it)")
+    ref.add_argument("--update", action="store_true", help="regenerate reference/ from the FMUs")
+    ref.add_argument("--fmus", default="fmus", help="folder of the FMUs and SSPs (default: fmus)")
+    ref.set_defaults(run=_reference)
     plot = sub.add_parser("plot", help="plot a result CSV (e.g. from fmpy simulate) to a PNG")
     plot.add_argument("csv", help="result CSV: first column time, quoted header")
     plot.add_argument("--out", required=True, help="PNG file to write")

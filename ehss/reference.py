@@ -1,0 +1,150 @@
+"""Reference results of every FMU, in the FMI cross-check style, and shipping them.
+
+``reference/`` (committed) holds, per model identifier, ``<Model>_in.csv`` (its inputs),
+``<Model>_ref.csv`` (its outputs, at most ``MAX_VARIABLES`` of them) and ``<Model>_ref.opt``.
+``ehss build`` copies them into each FMU under ``documentation/reference/`` (``ship``) and
+beside it. ``ehss reference --update`` regenerates them from built FMUs (``generate``):
+
+1. a closed loop is recorded: our master, Gauss-Seidel, runs ``<controller>_slow.ssp`` (the
+   plant's inputs come from the ARC loop) for ``STOP`` seconds;
+2. its signals become the inputs: the plant gets the loop's u, a controller its loop's theta
+   and p_L (``<Model>_in.csv``);
+3. each FMU alone, at its default start values, is simulated on those inputs with
+   ``fmpy.simulate_fmu`` (what ``ehss validate`` runs), and the outputs are ``<Model>_ref.csv``.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ehss.build import FMUS, ROOT
+from ehss.validate import FOLDER, VariableCheck, read_csv, simulate, validate_fmu
+
+REFERENCE_DIR = ROOT / "reference"
+START, STOP, STEP = 0.0, 2.0, 1e-3
+REL_TOL = 1e-6  # written for the cross-check format; a co-simulation FMU steps at StepSize
+MAX_VARIABLES = 9  # outputs per _ref.csv (with time: 10 columns)
+LOOPS = {  # which recorded loop drives each FMU: the SSP package, and its columns per input
+    "EhssPlant": ("arc_slow", {"u": "ctrl.u"}),
+    "ArcController": ("arc_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
+    "RbfSmcController": ("rbf_smc_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
+    "EsoBcController": ("eso_bc_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
+    "PidController": ("pid_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
+}
+SUFFIXES = ("_ref.csv", "_in.csv", "_ref.opt")
+
+
+def write_csv(path: Path, columns: dict[str, np.ndarray], digits: int | None = 12) -> None:
+    """Cross-check CSV: quoted header, ``time`` first, ``digits`` significant digits (None:
+    the shortest text that reads back as the same double)."""
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    text = repr if digits is None else (lambda x: f"{x:.{digits}g}")
+    lines = [",".join(f'"{n}"' for n in names)]
+    lines += [",".join(text(float(x)) for x in row) for row in data]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_opt(path: Path) -> None:
+    path.write_text(
+        f"StartTime, {START!r}\nStopTime, {STOP!r}\nStepSize, {STEP!r}\nRelTol, {REL_TOL!r}\n"
+    )
+
+
+def _record_loop(ssp: Path) -> dict[str, np.ndarray]:
+    from ehss.master import simulate_ssp
+
+    result = simulate_ssp(ssp, order="gs", start=START, stop=STOP, step=STEP, quiet=True)
+    return result.columns()
+
+
+def _outputs(fmu: Path) -> list[str]:
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu))
+    names = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    return names[:MAX_VARIABLES]
+
+
+def generate(fmus: Path, dest: Path = REFERENCE_DIR) -> list[Path]:
+    """Regenerate the reference files of every FMU in ``fmus`` (and its SSPs) into ``dest``."""
+    dest.mkdir(parents=True, exist_ok=True)
+    loops: dict[str, dict[str, np.ndarray]] = {}
+    written = []
+    for spec in FMUS:
+        model = spec.model_identifier
+        fmu = Path(fmus) / f"{model}.fmu"
+        package, wiring = LOOPS[model]
+        if package not in loops:
+            loops[package] = _record_loop(Path(fmus) / f"{package}.ssp")
+        loop = loops[package]
+        inputs = dest / f"{model}_in.csv"
+        # inputs to the last bit: the FMU alone then repeats its loop (sgn-based differentiators
+        # turn a 12-digit input's rounding into 1e-4 V of u)
+        columns = {"time": loop["time"], **{v: loop[c] for v, c in wiring.items()}}
+        write_csv(inputs, columns, digits=None)
+        opt = dest / f"{model}_ref.opt"
+        write_opt(opt)
+        names = _outputs(fmu)
+        opts = {"StartTime": START, "StopTime": STOP, "StepSize": STEP, "RelTol": REL_TOL}
+        result = simulate(fmu, read_csv(inputs), opts, names)  # from the file as shipped
+        ref = dest / f"{model}_ref.csv"
+        write_csv(ref, {"time": result["time"], **{n: result[n] for n in names}})
+        written += [inputs, ref, opt]
+    return written
+
+
+def files_of(model: str, folder: Path = REFERENCE_DIR) -> list[Path]:
+    """The committed reference files of ``model`` (empty if it has none)."""
+    return [p for p in (folder / f"{model}{s}" for s in SUFFIXES) if p.is_file()]
+
+
+def ship(fmu: Path, model: str, folder: Path = REFERENCE_DIR) -> list[Path]:
+    """Put ``model``'s reference files into ``fmu`` under ``documentation/reference/`` (replacing
+    any there) and beside it; returns the copies beside it."""
+    files = files_of(model, folder)
+    if not files:
+        return []
+    members = {f"{FOLDER}/{p.name}": p for p in files}
+    with tempfile.NamedTemporaryFile(dir=fmu.parent, suffix=".tmp", delete=False) as handle:
+        tmp = Path(handle.name)
+    try:
+        with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+            for item in src.infolist():
+                if item.filename not in members:
+                    dst.writestr(item, src.read(item.filename))
+            for member, path in members.items():
+                dst.write(path, member)
+        tmp.replace(fmu)
+    finally:
+        tmp.unlink(missing_ok=True)
+    copies = []
+    for path in files:
+        target = fmu.parent / path.name
+        if target.resolve() != path.resolve():
+            shutil.copyfile(path, target)
+        copies.append(target)
+    return copies
+
+
+def update(fmus: Path, dest: Path = REFERENCE_DIR) -> list[Path]:
+    """``generate`` from the FMUs in ``fmus``, then ship the new files into them."""
+    written = generate(fmus, dest)
+    for spec in FMUS:
+        ship(Path(fmus) / f"{spec.model_identifier}.fmu", spec.model_identifier, dest)
+    return written
+
+
+def check_all(fmus: Path, folder: Path = REFERENCE_DIR) -> dict[str, list[VariableCheck]]:
+    """Every FMU in ``fmus`` validated against the committed references in ``folder``."""
+    checks = {}
+    for spec in FMUS:
+        model = spec.model_identifier
+        ref = folder / f"{model}_ref.csv"
+        checks[f"{model}.fmu vs {ref}"] = validate_fmu(Path(fmus) / f"{model}.fmu", reference=ref)
+    return checks
