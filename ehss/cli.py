@@ -130,6 +130,18 @@ def _sweep(args: argparse.Namespace) -> int:
     )
 
 
+def _bench(args: argparse.Namespace) -> int:
+    from ehss.bench import run_bench, table, write_json
+
+    loops = tuple(args.loops.split(",")) if args.loops else None
+    kwargs = {"loops": loops} if loops else {}
+    report = run_bench(args.fmus, runs=args.runs, stop=args.stop, **kwargs)
+    print(table(report))
+    if args.json:
+        print(write_json(report, args.json))
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ehss", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -176,6 +188,13 @@ def make_parser() -> argparse.ArgumentParser:
     ref.add_argument("--update", action="store_true", help="regenerate reference/ from the FMUs")
     ref.add_argument("--fmus", default="fmus", help="folder of the FMUs and SSPs (default: fmus)")
     ref.set_defaults(run=_reference)
+    bench = sub.add_parser("bench", help="real-time factors and per-call costs of every loop")
+    bench.add_argument("--json", help="also write the figures to this JSON file")
+    bench.add_argument("--fmus", default="fmus", help="folder of the built SSPs (default: fmus)")
+    bench.add_argument("--runs", type=int, default=5, help="runs per loop for the medians")
+    bench.add_argument("--stop", type=float, default=10.0, help="simulated seconds per run")
+    bench.add_argument("--loops", help="comma-separated subset of arc,rbf_smc,eso_bc,pid")
+    bench.set_defaults(run=_bench)
     plot = sub.add_parser("plot", help="plot a result CSV (e.g. from fmpy simulate) to a PNG")
     plot.add_argument("csv", help="result CSV: first column time, quoted header")
     plot.add_argument("--out", required=True, help="PNG file to write")

@@ -75,6 +75,7 @@ class Result:
     wall_time: float
     settings: dict[str, Any] = field(default_factory=dict)
     error: str | None = None
+    step_times: dict[str, np.ndarray] | None = None  # [s] per doStep, when timing was asked
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -284,6 +285,7 @@ def simulate(
     sampled: Collection[str] | None = None,
     quiet: bool = False,
     descriptions: Mapping[str, Any] | None = None,
+    timing: bool = False,
 ) -> Result:
     """Run ``system`` with a fixed step and return the recorded values.
 
@@ -325,7 +327,19 @@ def simulate(
     }
     with _instances(system, descriptions) as instances:
         return _run(
-            system, instances, values, overrides, order, h, t0, n, record, sampled, quiet, settings
+            system,
+            instances,
+            values,
+            overrides,
+            order,
+            h,
+            t0,
+            n,
+            record,
+            sampled,
+            quiet,
+            settings,
+            timing,
         )
 
 
@@ -351,8 +365,10 @@ def _run(
     sampled: Collection[str] | None,
     quiet: bool,
     settings: dict[str, Any],
+    timing: bool = False,
 ) -> Result:
     by_name = {inst.name: inst for inst in instances}
+    step_times = {inst.name: _time_steps(inst, n) for inst in instances} if timing else None
     after = set(sampled) if sampled is not None else _sampled_components(system)
     for name in after:
         if name not in by_name:
@@ -384,6 +400,7 @@ def _run(
                 "sampled": sorted(i.name for i in instances if i.sampled),
             },
             error=error,
+            step_times=step_times,
         )
 
     try:
@@ -397,6 +414,24 @@ def _run(
         message = f"interrupted at t = {t0 + progress[0] * h!r} s"
         raise SimulationInterrupted(message, result(progress[0], message)) from None
     return result(n)
+
+
+def _time_steps(inst: _Instance, n: int) -> np.ndarray:
+    """Wrap the instance's fmi2DoStep so that each call's duration lands in the array returned."""
+    durations = np.zeros(n)
+    call = inst.do_step
+    clock = time.perf_counter
+    count = [0]
+
+    def timed(c: Any, t: float, h: float, no_set_prior: int) -> int:
+        start = clock()
+        status = call(c, t, h, no_set_prior)
+        durations[count[0]] = clock() - start
+        count[0] += 1
+        return status
+
+    inst.do_step = timed
+    return durations
 
 
 def _initialize(

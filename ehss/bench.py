@@ -1,0 +1,132 @@
+"""``ehss bench``: what a closed loop costs, co-simulated and monolithic.
+
+For each controller loop (plant + controller FMUs of ``fmus/<loop>_slow.ssp`` under our
+master, Gauss-Seidel, 1 kHz, 10 s): the real-time factor (simulated seconds per wall second,
+median of ``runs``); each FMU's doStep cost (median and p99, from one extra timed run); the
+master's own overhead per step (wall time less the doSteps: input/output exchange, recording,
+the loop); the same loop run monolithically (the cores called directly, ehss/monolithic.py)
+and the ratio of the two wall times; and the peak resident memory of the process that ran the
+loop (each loop runs in a fresh process, so the figures don't mix).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import resource
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+LOOPS = ("arc", "rbf_smc", "eso_bc", "pid")
+SCENARIO = "slow"
+
+
+def _controller_core(loop: str) -> Any:
+    from controller_fmu.arc import ArcController, RbfSmcController
+    from controller_fmu.eso_bc import EsoBcController
+    from controller_fmu.pid import PidController
+    from controller_fmu.trajectories import SCENARIOS
+
+    cls = {
+        "arc": ArcController,
+        "rbf_smc": RbfSmcController,
+        "eso_bc": EsoBcController,
+        "pid": PidController,
+    }[loop]
+    return cls(**SCENARIOS[SCENARIO])
+
+
+def _bench_loop(loop: str, fmus_dir: str, runs: int, stop: float, step: float) -> dict:
+    """One loop's figures; runs in its own process."""
+    from ehss.master import simulate_ssp
+    from ehss.monolithic import run_closed_loop
+    from plant_fmu.model import EhssPlant
+
+    ssp = Path(fmus_dir) / f"{loop}_{SCENARIO}.ssp"
+    if not ssp.exists():
+        raise FileNotFoundError(f"{ssp} not found: run `ehss build` first")
+    n = round(stop / step)
+    cosim = [simulate_ssp(ssp, stop=stop, step=step, quiet=True).wall_time for _ in range(runs)]
+    timed = simulate_ssp(ssp, stop=stop, step=step, quiet=True, timing=True)
+    assert timed.step_times is not None
+    times = {name: np.asarray(v) * 1e6 for name, v in timed.step_times.items()}
+    ctrl = next(v for name, v in times.items() if name != "plant")
+    plant = times["plant"]
+    monolithic = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        run_closed_loop(EhssPlant(), _controller_core(loop), stop, step)
+        monolithic.append(time.perf_counter() - start)
+    wall, mono = statistics.median(cosim), statistics.median(monolithic)
+    master_us = (timed.wall_time * 1e6 - ctrl.sum() - plant.sum()) / n
+    return {
+        "rtf": stop / wall,
+        "ctrl_step_us_p50": float(np.median(ctrl)),
+        "ctrl_step_us_p99": float(np.percentile(ctrl, 99)),
+        "plant_step_us_p50": float(np.median(plant)),
+        "plant_step_us_p99": float(np.percentile(plant, 99)),
+        "master_us_per_step": float(master_us),
+        "monolithic_rtf": stop / mono,
+        "fmi_overhead_ratio": wall / mono,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
+def run_bench(
+    fmus_dir: Path | str = "fmus",
+    loops: tuple[str, ...] = LOOPS,
+    runs: int = 5,
+    stop: float = 10.0,
+    step: float = 1e-3,
+) -> dict[str, Any]:
+    """Benchmark each loop in a fresh process; ``{"loops": {loop: figures}, "settings": ...}``."""
+    unknown = set(loops) - set(LOOPS)
+    if unknown:
+        raise ValueError(f"unknown loop(s) {', '.join(sorted(unknown))}; known: {', '.join(LOOPS)}")
+    if runs < 1 or stop <= 0 or step <= 0:
+        raise ValueError("runs must be >= 1, stop and step > 0")
+    context = multiprocessing.get_context("spawn")
+    figures = {}
+    for loop in loops:
+        with context.Pool(1) as pool:
+            figures[loop] = pool.apply(_bench_loop, (loop, str(fmus_dir), runs, stop, step))
+    return {
+        "loops": figures,
+        "settings": {"scenario": SCENARIO, "order": "gs", "stop": stop, "step": step, "runs": runs},
+    }
+
+
+COLUMNS = (
+    ("rtf", "RTF", "{:.1f}"),
+    ("ctrl_step_us_p50", "ctrl p50 [us]", "{:.1f}"),
+    ("ctrl_step_us_p99", "ctrl p99 [us]", "{:.1f}"),
+    ("plant_step_us_p50", "plant p50 [us]", "{:.1f}"),
+    ("plant_step_us_p99", "plant p99 [us]", "{:.1f}"),
+    ("master_us_per_step", "master [us/step]", "{:.1f}"),
+    ("monolithic_rtf", "monolithic RTF", "{:.1f}"),
+    ("fmi_overhead_ratio", "co-sim / monolithic", "{:.2f}"),
+    ("peak_rss_mb", "peak RSS [MB]", "{:.0f}"),
+)
+
+
+def table(report: dict[str, Any]) -> str:
+    """The benchmark as a Markdown table."""
+    lines = [
+        "| loop | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
+        "| --- |" + " --- |" * len(COLUMNS),
+    ]
+    for loop, figures in report["loops"].items():
+        cells = [fmt.format(figures[key]) for key, _, fmt in COLUMNS]
+        lines.append(f"| {loop} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_json(report: dict[str, Any], path: Path | str) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2) + "\n")
+    return path
