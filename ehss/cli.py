@@ -142,6 +142,25 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from ehss.reproduce import reproduce
+
+    report = reproduce(
+        Path(args.out),
+        fmus=Path(args.fmus),
+        jobs=args.jobs,
+        stop=args.stop,
+        sampling=args.sampling,
+        sampling_stop=args.sampling_stop,
+        docs=Path(args.docs) if args.docs else None,
+        quiet=args.quiet,
+    )
+    print(report["tables"])
+    where = f"{args.out} and {args.docs}" if args.docs else args.out
+    print(f"wrote {len(report['files'])} files into {where}")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ehss", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -195,6 +214,18 @@ def make_parser() -> argparse.ArgumentParser:
     bench.add_argument("--stop", type=float, default=10.0, help="simulated seconds per run")
     bench.add_argument("--loops", help="comma-separated subset of arc,rbf_smc,eso_bc,pid")
     bench.set_defaults(run=_bench)
+    rep = sub.add_parser("reproduce", help="the paper's section 5: every loop, tables, figures")
+    rep.add_argument("--out", default="results", help="output folder (default: results)")
+    rep.add_argument("--fmus", default="fmus", help="folder of the SSPs (default: fmus)")
+    rep.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
+    rep.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default: 20)")
+    rep.add_argument("--sampling", action="store_true", help="also the sampling study")
+    rep.add_argument(
+        "--sampling-stop", type=float, default=20.0, help="its stop time [s] (default: 20)"
+    )
+    rep.add_argument("--docs", help="also write DOCS/results.md and DOCS/figures/")
+    rep.add_argument("--quiet", action="store_true", help="no line per run")
+    rep.set_defaults(run=_reproduce)
     plot = sub.add_parser("plot", help="plot a result CSV (e.g. from fmpy simulate) to a PNG")
     plot.add_argument("csv", help="result CSV: first column time, quoted header")
     plot.add_argument("--out", required=True, help="PNG file to write")

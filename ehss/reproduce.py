@@ -1,0 +1,393 @@
+"""The reproduction of the paper's section 5: every loop through its SSP package and our master.
+
+``reproduce(out, fmus)`` runs the four controllers on both reference trajectories (65), (66) at
+the 1 kHz communication step, 0-20 s, on the true-friction plant (``c_f = 0``, eq. (3)) and on
+the smoothed one (``c_f = 100``, eq. (4)), in Gauss-Seidel order and again in Jacobi order (one
+step of loop delay), in a process pool; each worker runs ``simulate_ssp`` on
+``fmus/<controller>_<scenario>.ssp`` with the package's one parameter set and the override
+``{"plant": {"c_f": ...}}``. With ``sampling`` it also runs the sampling study: each loop in
+Gauss-Seidel order at the communication steps of ``SAMPLING_STEPS`` with the same gains; a run
+at a step h < 1 ms is measured on the samples at whole milliseconds (every (1 ms / h)-th row), so
+that its figures compare with the 1 kHz ones: the chattering index and mean |du| are per-sample
+differences, and on the run's own grid they would shrink with h even for the same input signal.
+
+It writes into ``out``: ``summary.json`` (true friction, GS), ``summary_smooth_friction.json``
+(smoothed, GS), ``summary_jacobi.json`` and ``summary_smooth_friction_jacobi.json`` (the same in
+Jacobi order), each ``{scenario: {controller: {max_deg, mean_deg, std_deg, max_abs_u,
+mean_abs_du, chattering_v}}}`` (a non-finite figure is ``null``); ``runs.json`` (every run:
+completeness, error, wall time, metrics); ``tables.md`` (ehss.report); the paper's figures under
+``figures/``; with ``sampling``, ``sampling.json`` and ``sampling.md``; with ``docs``, the
+report ``docs/results.md`` and its figures in ``docs/figures/``. Nothing here knows a figure of
+ours: everything is regenerated from the runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ehss.atomic import atomic_path
+from ehss.master import SimulationError, SimulationInterrupted, simulate_ssp
+from ehss.metrics import tracking_metrics
+from ehss.results import loop_metrics
+
+CONTROLLERS = ("arc", "rbf_smc", "eso_bc", "pid")  # the paper's order in Tables 3-4
+SCENARIOS = ("slow", "fast")  # eqs. (65), (66)
+PLANTS = {"true": 0.0, "smooth": 100.0}  # plant variant -> c_f [s/rad]
+ORDERS = ("gs", "jacobi")
+METRICS = ("max_deg", "mean_deg", "std_deg", "max_abs_u", "mean_abs_du", "chattering_v")
+STEP = 1e-3  # the paper's 1 kHz
+STOP = 20.0  # section 5: 0-20 s
+SAMPLING_STEPS = (1e-3, 5e-4, 1e-4)
+# summary file of each (plant, order)
+SUMMARY_FILES = {
+    ("true", "gs"): "summary.json",
+    ("smooth", "gs"): "summary_smooth_friction.json",
+    ("true", "jacobi"): "summary_jacobi.json",
+    ("smooth", "jacobi"): "summary_smooth_friction_jacobi.json",
+}
+
+
+class ReproduceError(RuntimeError):
+    """The reproduction cannot start (bad arguments, packages missing), with one line why."""
+
+
+@dataclass(frozen=True, order=True)
+class Task:
+    """One run: a controller on a trajectory, a plant variant, a master order, step and stop."""
+
+    controller: str
+    scenario: str
+    plant: str  # a key of PLANTS
+    order: str = "gs"
+    step: float = STEP
+    stop: float = STOP
+
+    @property
+    def c_f(self) -> float:
+        return PLANTS[self.plant]
+
+    @property
+    def package(self) -> str:
+        return f"{self.controller}_{self.scenario}.ssp"
+
+    @property
+    def traces(self) -> bool:
+        """Whether the worker returns the recorded columns (the figures' runs: GS at 1 kHz)."""
+        return self.order == "gs" and self.step == STEP
+
+    @property
+    def cost(self) -> float:
+        """Relative run time, to start the longest runs first."""
+        return self.stop / self.step
+
+    def label(self) -> str:
+        return (
+            f"{self.controller} {self.scenario} c_f={self.c_f:g} {self.order} "
+            f"h={self.step:g} 0-{self.stop:g}s"
+        )
+
+
+@dataclass
+class Outcome:
+    """What one run gave: metrics of the rows it completed (None if none), its completeness,
+    the FMU error if any, wall times, and the recorded columns when ``task.traces``."""
+
+    task: Task
+    metrics: dict[str, float] | None
+    complete: bool
+    error: str | None
+    time_reached: float
+    wall_time: float  # of the master loop
+    total_time: float  # of the worker's call, loading included
+    columns: dict[str, np.ndarray] | None = None
+
+    @property
+    def finite(self) -> bool:
+        """Complete, and every metric a finite number."""
+        return (
+            self.complete
+            and self.metrics is not None
+            and all(math.isfinite(v) for v in self.metrics.values())
+        )
+
+
+def main_tasks(stop: float = STOP) -> list[Task]:
+    """The reproduction: every controller x trajectory x plant x order at 1 kHz."""
+    return [
+        Task(c, s, p, o, STEP, stop)
+        for o in ORDERS
+        for p in PLANTS
+        for s in SCENARIOS
+        for c in CONTROLLERS
+    ]
+
+
+def sampling_tasks(stop: float = STOP, steps: Sequence[float] = SAMPLING_STEPS) -> list[Task]:
+    """The sampling study: every controller x trajectory x plant in GS order at each step."""
+    return [
+        Task(c, s, p, "gs", h, stop)
+        for h in steps
+        for p in PLANTS
+        for s in SCENARIOS
+        for c in CONTROLLERS
+    ]
+
+
+def run_task(fmus: Path, task: Task) -> Outcome:
+    """Run ``task`` through its SSP package in our master (quiet); an FMU error gives the
+    metrics of the rows completed before it, with ``complete`` False and the error."""
+    started = time.perf_counter()
+    try:
+        result = simulate_ssp(
+            Path(fmus) / task.package,
+            overrides={"plant": {"c_f": task.c_f}},
+            order=task.order,
+            step=task.step,
+            stop=task.stop,
+            quiet=True,
+        )
+        error = None
+    except SimulationInterrupted:
+        raise
+    except SimulationError as err:
+        if err.partial is None:
+            return Outcome(task, None, False, str(err), 0.0, 0.0, time.perf_counter() - started)
+        result, error = err.partial, str(err)
+    metrics = loop_metrics(result)
+    stride = round(STEP / task.step)
+    if stride > 1 and metrics is not None:  # the figures on the paper's 1 ms grid (see module doc)
+        ctrl = next(n.partition(".")[0] for n in result.names if n.endswith(".e1"))
+        metrics = tracking_metrics(result[f"{ctrl}.e1"][::stride], result[f"{ctrl}.u"][::stride])
+    columns = result.columns() if task.traces and result.complete else None
+    return Outcome(
+        task,
+        metrics,
+        result.complete,
+        error,
+        result.time_reached,
+        result.wall_time,
+        time.perf_counter() - started,
+        columns,
+    )
+
+
+def _ignore_sigint() -> None:
+    """Pool workers leave Ctrl-C to the parent, which cancels what has not started."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_tasks(
+    tasks: Iterable[Task],
+    fmus: Path,
+    jobs: int,
+    note: Callable[[Outcome, int, int], None] | None = None,
+) -> dict[Task, Outcome]:
+    """Run every distinct task, the longest first, in a pool of ``jobs`` spawned processes
+    (``jobs`` = 1: in this process); ``note(outcome, done, total)`` after each."""
+    todo = sorted(set(tasks), key=lambda t: (-t.cost, t))
+    outcomes: dict[Task, Outcome] = {}
+
+    def finished(outcome: Outcome) -> None:
+        outcomes[outcome.task] = outcome
+        if note is not None:
+            note(outcome, len(outcomes), len(todo))
+
+    if jobs == 1:
+        for task in todo:
+            finished(run_task(fmus, task))
+        return outcomes
+    pool = ProcessPoolExecutor(jobs, mp_context=get_context("spawn"), initializer=_ignore_sigint)
+    try:
+        pending = {pool.submit(run_task, fmus, t) for t in todo}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                finished(fut.result())
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return outcomes
+
+
+# -- documents ---------------------------------------------------------------------------------
+
+
+def _number(value: float | None) -> float | None:
+    return value if value is not None and math.isfinite(value) else None
+
+
+def summary(outcomes: Mapping[Task, Outcome], plant: str, order: str, stop: float) -> dict:
+    """``{scenario: {controller: {metric: value}}}`` of the 1 kHz runs of one plant and order
+    (a metric that is not a finite number, or of a run without rows, is None)."""
+    doc: dict[str, dict[str, dict[str, float | None]]] = {}
+    for s in SCENARIOS:
+        doc[s] = {}
+        for c in CONTROLLERS:
+            m = outcomes[Task(c, s, plant, order, STEP, stop)].metrics or {}
+            doc[s][c] = {k: _number(m.get(k)) for k in METRICS}
+    return doc
+
+
+def run_record(outcome: Outcome) -> dict[str, Any]:
+    """One run of ``runs.json``/``sampling.json``: the task, completeness, error, times,
+    metrics (non-finite as None)."""
+    return {
+        **asdict(outcome.task),
+        "c_f": outcome.task.c_f,
+        "complete": outcome.complete,
+        "finite": outcome.finite,
+        "error": outcome.error,
+        "time_reached": outcome.time_reached,
+        "wall_time_s": outcome.wall_time,
+        "metrics": {k: _number(v) for k, v in (outcome.metrics or {}).items()} or None,
+    }
+
+
+def write_json(doc: Any, target: Path) -> Path:
+    """``doc`` as indented JSON, atomically."""
+    with atomic_path(Path(target)) as tmp:
+        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    return Path(target)
+
+
+def write_text(text: str, target: Path) -> Path:
+    """``text`` into ``target``, atomically."""
+    with atomic_path(Path(target)) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(target)
+
+
+def _commit() -> str | None:
+    """The source tree's git commit (with ``-dirty``), when it is a git work tree."""
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty", "--abbrev=12"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def check_arguments(fmus: Path, jobs: int, stop: float, sampling_stop: float) -> None:
+    """Raise ReproduceError for arguments the reproduction cannot run with."""
+    if jobs < 1:
+        raise ReproduceError(f"--jobs {jobs}: must be at least 1")
+    for name, value in (("--stop", stop), ("--sampling-stop", sampling_stop)):
+        if not (math.isfinite(value) and value > 0):
+            raise ReproduceError(f"{name} {value!r}: must be a positive number of seconds")
+        if abs(round(value / min(SAMPLING_STEPS)) * min(SAMPLING_STEPS) - value) > 1e-9:
+            raise ReproduceError(f"{name} {value!r}: must be a multiple of 1e-4 s")
+    missing = [
+        f"{c}_{s}.ssp"
+        for c in CONTROLLERS
+        for s in SCENARIOS
+        if not (Path(fmus) / f"{c}_{s}.ssp").is_file()
+    ]
+    if missing:
+        raise ReproduceError(f"{fmus}: missing {', '.join(missing)} (run 'ehss build' first)")
+
+
+def reproduce(
+    out: Path,
+    fmus: Path = Path("fmus"),
+    jobs: int | None = None,
+    stop: float = STOP,
+    sampling: bool = False,
+    sampling_stop: float = STOP,
+    docs: Path | None = None,
+    quiet: bool = False,
+) -> dict[str, Any]:
+    """Run the reproduction (and with ``sampling`` the sampling study) and write every file
+    listed in the module docstring; returns ``{"checks": [...], "tables": str, "files": [...],
+    "wall_time_s": float}``. It never fails because a figure of the paper is not met: the
+    check list says so."""
+    from ehss import report
+
+    jobs = jobs if jobs is not None else (os.cpu_count() or 1)
+    check_arguments(fmus, jobs, stop, sampling_stop)
+    out = Path(out)
+    tasks = main_tasks(stop) + (sampling_tasks(sampling_stop) if sampling else [])
+
+    def note(outcome: Outcome, done: int, total: int) -> None:
+        if quiet:
+            return
+        m = outcome.metrics or {}
+        state = "" if outcome.finite else "  NOT FINITE/COMPLETE"
+        print(
+            f"[{done:3d}/{total}] {outcome.task.label():44s} M_e {m.get('max_deg', math.nan):.4g} "
+            f"deg  chattering {m.get('chattering_v', math.nan):.3g} V  "
+            f"({outcome.total_time:.1f} s){state}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    started = time.perf_counter()
+    outcomes = run_tasks(tasks, fmus, jobs, note)
+    wall = time.perf_counter() - started
+
+    summaries = {
+        key: summary(outcomes, plant, order, stop)
+        for key in SUMMARY_FILES
+        for plant, order in [key]
+    }
+    files = [write_json(summaries[key], out / name) for key, name in SUMMARY_FILES.items()]
+    mains = [outcomes[t] for t in main_tasks(stop)]
+    meta = {
+        "wall_time_s": wall,
+        "jobs": jobs,
+        "cpu_count": os.cpu_count(),
+        "runs": len(outcomes),
+        "run_time_sum_s": sum(o.total_time for o in outcomes.values()),
+        "stop": stop,
+        "step": STEP,
+        "sampling": sampling,
+        "sampling_stop": sampling_stop if sampling else None,
+        "commit": _commit(),
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %z"),
+    }
+    files.append(
+        write_json({"meta": meta, "runs": [run_record(o) for o in mains]}, out / "runs.json")
+    )
+    checks = report.check_list(summaries, mains, "gs")
+    jacobi_checks = report.check_list(summaries, mains, "jacobi")
+    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks)
+    files.append(write_text(tables, out / "tables.md"))
+    figures = report.write_figures(outcomes, out / "figures", stop)
+    files += figures
+    sampling_doc = None
+    if sampling:
+        runs = [outcomes[t] for t in sampling_tasks(sampling_stop)]
+        sampling_doc = {"meta": meta, "runs": [run_record(o) for o in runs]}
+        files.append(write_json(sampling_doc, out / "sampling.json"))
+        files.append(write_text(report.sampling_markdown(sampling_doc), out / "sampling.md"))
+    if docs is not None:
+        if sampling_doc is None and (out / "sampling.json").is_file():
+            sampling_doc = json.loads((out / "sampling.json").read_text(encoding="utf-8"))
+        files += report.write_docs(
+            Path(docs), out, summaries, checks, jacobi_checks, meta, sampling_doc
+        )
+    return {
+        "checks": checks,
+        "jacobi_checks": jacobi_checks,
+        "tables": tables,
+        "files": files,
+        "wall_time_s": wall,
+    }
