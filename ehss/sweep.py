@@ -67,6 +67,7 @@ RESULT_COLUMNS = (
 _INT = {"sample", "seed", "noise_seed"}
 _STR = {"loop", "scenario", "status", "error"}
 TABLE = "samples.csv"
+CONNECT_TIMEOUT = "20s"  # to reach a Dask scheduler
 
 
 class SweepError(RuntimeError):
@@ -289,38 +290,48 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _freeze_packages(spec: SweepSpec, fmus: Path, out: Path, restart: bool) -> dict[str, Path]:
-    """Copy the spec's packages into ``out/packages`` (a new sweep) or check the copies there
-    (a resumed one, same spec); returns them by package name."""
+def _sources(spec: SweepSpec, fmus: Path, out: Path, restart: bool) -> tuple[dict[str, Path], bool]:
+    """The packages to run by name, and whether the sweep is new: a resumed sweep (same spec,
+    ``out/spec.json``) runs the copies in ``out/packages`` (checked against their sha256), a
+    new one those in ``fmus``. Nothing is written here."""
     meta = out / "spec.json"
-    frozen = out / "packages"
-    if restart:
-        for path in (out / TABLE, meta):
-            path.unlink(missing_ok=True)
-        shutil.rmtree(frozen, ignore_errors=True)
     names = [f"{loop}_{scen}" for loop in spec.loops for scen in spec.scenarios]
-    if meta.is_file():
+    if meta.is_file() and not restart:
         doc = json.loads(meta.read_text(encoding="utf-8"))
         if json.dumps(doc.get("spec"), sort_keys=True) != spec.fingerprint():
             raise SweepError(
                 f"{out} holds a sweep of another spec: give another --out, or --restart"
             )
-        packages = {n: frozen / f"{n}.ssp" for n in names}
+        packages = {n: out / "packages" / f"{n}.ssp" for n in names}
         for name, path in packages.items():
             if not path.is_file() or _sha256(path) != doc["packages"].get(name):
                 raise SweepError(f"{path}: missing or changed since the sweep started: --restart")
-        return packages
+        return packages, False
+    if (out / TABLE).is_file() and not restart:
+        raise SweepError(
+            f"{out / TABLE} has no spec.json beside it: give another --out, or --restart"
+        )
     missing = [n for n in names if not (fmus / f"{n}.ssp").is_file()]
     if missing:
         raise SweepError(f"no package {fmus / missing[0]}.ssp: run `ehss build` first")
-    frozen.mkdir(parents=True, exist_ok=True)
+    return {n: fmus / f"{n}.ssp" for n in names}, True
+
+
+def _freeze(spec: SweepSpec, sources: Mapping[str, Path], out: Path) -> dict[str, Path]:
+    """Start a sweep in ``out``: earlier results removed, the packages copied into
+    ``out/packages`` and recorded with the spec in ``out/spec.json``; returns the copies."""
+    frozen = out / "packages"
+    for path in (out / TABLE, out / "spec.json", out / "runs.jsonl"):
+        path.unlink(missing_ok=True)
+    shutil.rmtree(frozen, ignore_errors=True)
+    frozen.mkdir(parents=True)
     packages = {}
-    for name in names:
+    for name, source in sources.items():
         with atomic_path(frozen / f"{name}.ssp") as tmp:
-            shutil.copyfile(fmus / f"{name}.ssp", tmp)
+            shutil.copyfile(source, tmp)
         packages[name] = frozen / f"{name}.ssp"
     doc = {"spec": spec.to_dict(), "packages": {n: _sha256(p) for n, p in packages.items()}}
-    with atomic_path(meta) as tmp:
+    with atomic_path(out / "spec.json") as tmp:
         tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     return packages
 
@@ -392,7 +403,7 @@ def _dask(tasks: Sequence[Task], packages: Mapping[str, Path], address: str) -> 
             "--scheduler needs dask.distributed: pip install 'ehss-cosim[sweep]'"
         ) from None
     try:
-        client = Client(address, timeout="20s")
+        client = Client(address, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError) as err:
         raise SweepError(f"cannot reach the Dask scheduler at {address}: {err}") from None
     futures = []
@@ -442,9 +453,10 @@ def run_sweep(
     if workers is not None and workers < 1:
         raise SweepError(f"--workers {workers}: must be at least 1")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    packages = _freeze_packages(spec, Path(fmus), out, restart)
-    tasks = plan(spec, packages)
+    packages, new = _sources(spec, Path(fmus), out, restart)
+    tasks = plan(spec, packages)  # checks the spec against the nominal plants first
+    if new:
+        packages = _freeze(spec, packages, out)
     table = out / TABLE
     writer = _Appender(table, table_columns(spec))
     done = {(r["loop"], r["scenario"], r["sample"]) for r in read_table(table)}

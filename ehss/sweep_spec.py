@@ -202,7 +202,8 @@ def load_spec(
 def _number(doc: Mapping[str, Any], key: str, where: str) -> float:
     value = doc[key]
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise SweepSpecError(f"{where}: {key} = {value!r} is not a finite number")
+        hint = " (YAML reads 1e4 as text: write 1.0e+4)" if isinstance(value, str) else ""
+        raise SweepSpecError(f"{where}: {key} = {value!r} is not a finite number{hint}")
     return float(value)
 
 
@@ -333,7 +334,8 @@ def check_support(spec: SweepSpec, nominal: Mapping[str, float], where: str) -> 
     mean is outside it."""
     for d in spec.parameters:
         p = _PLANT[d.name]
-        at = f"parameters.{d.name} ({where})"
+        origin = f"{Path(spec.source).name}: " if spec.source else ""
+        at = f"{origin}parameters.{d.name} ({where})"
         if d.relative is not None and nominal[d.name] == 0:
             raise SweepSpecError(f"{at}: a relative spread of a zero nominal; give absolute values")
         a, b = d.resolve(nominal[d.name])
