@@ -339,6 +339,7 @@ def reproduce(
             flush=True,
         )
 
+    load = [round(x, 2) for x in os.getloadavg()] if hasattr(os, "getloadavg") else None
     started = time.perf_counter()
     outcomes = run_tasks(tasks, fmus, jobs, note)
     wall = time.perf_counter() - started
@@ -354,6 +355,7 @@ def reproduce(
         "wall_time_s": wall,
         "jobs": jobs,
         "cpu_count": os.cpu_count(),
+        "load_average": load,
         "runs": len(outcomes),
         "run_time_sum_s": sum(o.total_time for o in outcomes.values()),
         "stop": stop,

@@ -1,0 +1,351 @@
+"""``docs/results.md``: the report of the reproduction, generated from the runs.
+
+The prose around the numbers is written here; every number, every met / NOT met and every
+reading of the evidence (which plant variant fits, what the step and the loop delay cost) is
+computed from the runs each time, so one command regenerates the whole page:
+``.venv/bin/ehss reproduce --out results --sampling --docs docs``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ehss.report import (
+    ARC_BOUNDS,
+    CONTROLLERS,
+    FIGURES,
+    LABELS,
+    PAPER,
+    PLANT_LABEL,
+    PLANTS,
+    SCENARIOS,
+    Check,
+    Summaries,
+    _sampling_summaries,
+    fmt,
+    plant_fit,
+    sampling_markdown,
+    step_checks,
+    tables_body,
+    u_max,
+)
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+# a section that states a measured cost: "measured", a figure in deg or V, or an M_e
+COSTED = re.compile(r"[Mm]easur|\d\s*(deg|V)\b|M_e")
+COMMAND = ".venv/bin/ehss reproduce --out results --sampling --docs docs"
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+def deviation_sections(docs: Path = DOCS) -> list[tuple[str, str, str, bool]]:
+    """(file, group, heading, measured) of every ``###`` reading in docs/deviations.md and the
+    ``docs/_fragments/*-deviations.md`` not merged into it yet; ``measured`` when the section
+    states a measured cost of its own (``COSTED``)."""
+    files = [docs / "deviations.md", *sorted((docs / "_fragments").glob("*deviations.md"))]
+    found = []
+    for path in files:
+        if not path.is_file():
+            continue
+        rel = path.relative_to(docs).as_posix()
+        group, heading, body = "", None, []
+        for line in [*path.read_text(encoding="utf-8").splitlines(), "## (end)"]:
+            if line.startswith(("## ", "### ")):
+                if heading is not None:
+                    found.append((rel, group, heading, bool(COSTED.search("\n".join(body)))))
+                heading, body = None, []
+                if line.startswith("## "):
+                    group = line[3:].strip()
+                else:
+                    heading = line[4:].strip()
+            else:
+                body.append(line)
+    return found
+
+
+def _get(summaries: Summaries, plant: str, order: str, s: str, c: str, key: str) -> float:
+    value = summaries[(plant, order)][s][c][key]
+    return math.nan if value is None else float(value)
+
+
+def _fit_section(summaries: Summaries) -> str:
+    fit = plant_fit(summaries)
+    sc, closer, best = fit["scores"], fit["closer"], fit["best"]
+    other = next(p for p in PLANTS if p != best)
+    n = len(PAPER)
+    rows = [
+        "| Known figure | Paper | " + " | ".join(f"ours, {PLANT_LABEL[p]}" for p in PLANTS) + " |",
+        "|---|---:|" + "---:|" * len(PLANTS),
+    ]
+    for (s, c, key), paper in PAPER.items():
+        cells = []
+        for p in PLANTS:
+            v = _get(summaries, p, "gs", s, c, key)
+            cells.append(f"{fmt(v)} ({v / paper:.2f} x)")
+        rows.append(
+            f"| {s} {LABELS[c]} {key.split('_')[0]} | {paper} | " + " | ".join(cells) + " |"
+        )
+    spread = abs(sc[best]["all"] - sc[other]["all"]) / max(sc[other]["all"], 1e-12)
+    pid_best = min(PLANTS, key=lambda p: sc[p]["pid"])
+    if spread < 0.1:
+        verdict = (
+            f"The known figures do **not** discriminate between the two variants: the mean "
+            f"|ln(ours / paper)| differs by {spread:.0%} only."
+        )
+    else:
+        verdict = f"The paper's known figures fit the **{PLANT_LABEL[best]}** plant better."
+    diffs = []
+    for c in CONTROLLERS:
+        parts = []
+        for s in SCENARIOS:
+            a = _get(summaries, "true", "gs", s, c, "max_deg")
+            b = _get(summaries, "smooth", "gs", s, c, "max_deg")
+            parts.append(f"{s} {fmt(a)} vs {fmt(b)}")
+        diffs.append(f"{LABELS[c]}: " + ", ".join(parts))
+    return (
+        f"{verdict}\n\nEvidence (Gauss-Seidel, 1 kHz): over the {n} figures the paper prints, the "
+        f"mean |ln(ours / paper)| is "
+        + ", ".join(f"{sc[p]['all']:.3f} on {PLANT_LABEL[p]}" for p in PLANTS)
+        + "; the variant is closer on "
+        + ", ".join(f"{closer[p]} of {n} ({PLANT_LABEL[p]})" for p in PLANTS)
+        + ". On the PID's three slow figures alone, which depend on the plant and a fixed linear "
+        "law only (no model, no adaptation, nothing of ours tuned), the mean |ln ratio| is "
+        + ", ".join(f"{sc[p]['pid']:.3f} ({PLANT_LABEL[p]})" for p in PLANTS)
+        + f": closer on {PLANT_LABEL[pid_best]}. The comparison-controller figures also depend on "
+        "our readings of each law (docs/deviations.md), so they weigh less than the PID's.\n\n"
+        + "\n".join(rows)
+        + "\n\nWhat the friction variant changes, M_e [deg] c_f = 0 vs c_f = 100: "
+        + "; ".join(diffs)
+        + ".\n"
+    )
+
+
+def _evidence(sampling: Mapping[str, Any] | None) -> dict[str, str]:
+    """criterion -> the steps of the sampling study at which it holds (or that it holds at
+    none of them)."""
+    if sampling is None:
+        return {}
+    by_step = _sampling_summaries(sampling)
+    held: dict[str, list[float]] = {}
+    for h in sorted(by_step, reverse=True):
+        for chk in step_checks(by_step[h]):
+            held.setdefault(chk.criterion, [])
+            if chk.met:
+                held[chk.criterion].append(h)
+    steps = ", ".join(f"{h:g}" for h in sorted(by_step, reverse=True))
+    stop = sampling["meta"].get("sampling_stop")
+    out = {}
+    for crit, hs in held.items():
+        if hs:
+            out[crit] = (
+                f"sampling study (0-{stop:g} s): holds at h = {', '.join(f'{h:g}' for h in hs)} s; "
+                f"the largest step at which it holds is {max(hs):g} s"
+            )
+        else:
+            out[crit] = (
+                f"sampling study (0-{stop:g} s): holds at none of h = {steps} s, so the step is "
+                "not the cause"
+            )
+    return out
+
+
+def _checks_section(checks: Sequence[Check], sampling: Mapping[str, Any] | None) -> str:
+    evidence = _evidence(sampling)
+    lines = []
+    for chk in checks:
+        lines.append(chk.line())
+        if not chk.met and chk.criterion in evidence:
+            lines.append(f"  - why / by how much: {evidence[chk.criterion]}")
+    return "\n".join(lines) + "\n"
+
+
+def _deviation_section(summaries: Summaries, sampling: Mapping[str, Any] | None) -> str:
+    limit = u_max()
+    top = max(
+        _get(summaries, p, "gs", s, c, "max_abs_u")
+        for p in PLANTS
+        for s in SCENARIOS
+        for c in CONTROLLERS
+    )
+    at_limit = [
+        f"{c} {s} c_f={PLANTS[p]:g}"
+        for p in PLANTS
+        for s in SCENARIOS
+        for c in CONTROLLERS
+        if _get(summaries, p, "gs", s, c, "max_abs_u") >= limit * (1 - 1e-9)
+    ]
+    fric = []
+    for c in CONTROLLERS:
+        r = [
+            _get(summaries, "true", "gs", s, c, "max_deg")
+            / _get(summaries, "smooth", "gs", s, c, "max_deg")
+            for s in SCENARIOS
+        ]
+        fric.append(f"{LABELS[c]} x{min(r):.2f}-{max(r):.2f}")
+    delay = []
+    for c in CONTROLLERS:
+        r = [
+            _get(summaries, p, "jacobi", s, c, "max_deg")
+            / _get(summaries, p, "gs", s, c, "max_deg")
+            for p in PLANTS
+            for s in SCENARIOS
+        ]
+        delay.append(f"{LABELS[c]} x{min(r):.2f}-{max(r):.2f}")
+    if sampling is not None:
+        by_step = _sampling_summaries(sampling)
+        hi, lo = max(by_step), min(by_step)
+        step_cost = []
+        for c in CONTROLLERS:
+            r = [
+                _get(by_step[hi], p, "gs", s, c, "max_deg")
+                / _get(by_step[lo], p, "gs", s, c, "max_deg")
+                for p in PLANTS
+                for s in SCENARIOS
+            ]
+            step_cost.append(f"{LABELS[c]} x{min(r):.2f}-{max(r):.2f}")
+        step_text = f"M_e at {hi:g} s / M_e at {lo:g} s: " + ", ".join(step_cost)
+    else:
+        step_text = "not measured in this run (run with --sampling)"
+    rows = [
+        "| Reading or deviation | Where | What it costs (measured by this reproduction) |",
+        "|---|---|---|",
+        "| Plant friction not stated: both c_f = 0 (sgn, eq. (3)) and c_f = 100 (tanh, eq. (4)) "
+        "are run | [deviations.md](deviations.md#the-friction-the-papers-figures-were-made-with) | "
+        f"M_e c_f = 0 / M_e c_f = 100: {', '.join(fric)} |",
+        "| Simulation step not stated: 1 kHz sampled-data loop, Gauss-Seidel (no loop delay) | "
+        "DESIGN.md, timing semantics | "
+        f"{step_text}; one step of loop delay (Jacobi / GS): {', '.join(delay)} |",
+        f"| Valve saturation u_max = {limit:g} V (the paper gives none) | "
+        "[deviations.md](deviations.md#valve-saturation-10-v) | "
+        + (
+            f"none: the largest |u| is {fmt(top)} V, no run reaches the limit |"
+            if not at_limit
+            else f"runs reaching the limit: {', '.join(at_limit)} |"
+        ),
+    ]
+    for rel, group, heading, measured in deviation_sections():
+        if heading.startswith(("The friction the paper", "Valve saturation")):
+            continue
+        link = f"[{rel}]({rel}#{_anchor(heading)})"
+        cost = (
+            "stated in the section, measured by the law's author (not rerun here)"
+            if measured
+            else "no cost stated: a reading with no measured alternative"
+        )
+        rows.append(f"| {group.split(' (')[0].split(' —')[0]}: {heading} | {link} | {cost} |")
+    return (
+        "Every reading of the paper we made is in [docs/deviations.md](deviations.md) (and the "
+        "fragments under docs/_fragments/ not merged into it yet). The first three rows are "
+        "costed here, from this reproduction's runs; the controller-internal readings are costed "
+        "where their sections say so (A/B runs of each reading against the printed form are not "
+        "part of `ehss reproduce`).\n\n" + "\n".join(rows) + "\n"
+    )
+
+
+def _figures_section() -> str:
+    out = []
+    for p in PLANTS:
+        sub = "" if p == "true" else "smooth_friction/"
+        out.append(f"### Plant {PLANT_LABEL[p]}\n")
+        for stem, (no, s, kind) in FIGURES.items():
+            out.append(
+                f"Fig. {no}, {kind}, {s}:\n\n![Fig. {no} {kind} {s} {p}](figures/{sub}{stem}.png)\n"
+            )
+    return "\n".join(out)
+
+
+def results_markdown(
+    summaries: Summaries,
+    checks: Sequence[Check],
+    jacobi_checks: Sequence[Check],
+    meta: Mapping[str, Any],
+    sampling: Mapping[str, Any] | None,
+) -> str:
+    """The text of docs/results.md."""
+    stop = float(meta.get("stop", 20.0))
+    met = sum(c.met for c in checks)
+    arc_text = ", ".join(
+        f"{s} c_f={PLANTS[p]:g}: {fmt(_get(summaries, p, 'gs', s, 'arc', 'max_deg'))} deg "
+        f"(bound {b})"
+        for (p, s), b in ARC_BOUNDS.items()
+    )
+    sampling_text = (
+        sampling_markdown(sampling).replace("\n## ", "\n### ").split("\n", 1)[1]
+        if sampling is not None
+        else "Not run (`ehss reproduce --sampling`).\n"
+    )
+    samp_meta = (sampling or {}).get("meta", {})
+    wall = (
+        f"`ehss reproduce` ran {meta.get('runs')} runs in "
+        f"**{meta.get('wall_time_s', math.nan):.0f} s** wall time on {meta.get('jobs')} worker "
+        f"processes ({meta.get('cpu_count')} cores; the runs "
+        f"themselves summed to {meta.get('run_time_sum_s', math.nan):.0f} s; load average "
+        f"{meta.get('load_average')} when it started), after set-up and `ehss build`, "
+        + (
+            "the sampling study included."
+            if meta.get("sampling")
+            else "without the sampling study."
+        )
+    )
+    if sampling is not None and samp_meta.get("date") != meta.get("date"):
+        wall += (
+            f" The sampling study shown is from an earlier run ({samp_meta.get('date')}, commit "
+            f"{samp_meta.get('commit')})."
+        )
+    return f"""# Results: the reproduction of section 5
+
+Generated by `{COMMAND}` (text in `ehss/report_docs.py`, every number from the runs); do not
+edit by hand. Run of {meta.get("date")}, commit `{meta.get("commit")}`. The controllers are
+still being improved (the ARC's figures in particular move from commit to commit): read the
+numbers with the commit above.
+
+Every loop is one SSP package (`fmus/<controller>_<scenario>.ssp`) run by our fmpy master
+(`ehss/master.py`) at h = 1 ms over 0-{stop:g} s, with the package's parameter set and the plant
+override `c_f` = 0 (true sgn friction) or 100 (smoothed). Metrics: eqs. (62)-(64) of |e1| in
+degrees over every 1 ms sample; max |u|; mean |du| per step; the chattering index mean
+|u[k+1] - 2 u[k] + u[k-1]|. The result files are `results/summary.json` (c_f = 0, Gauss-Seidel),
+`results/summary_smooth_friction.json` (c_f = 100), `results/summary_jacobi.json`,
+`results/summary_smooth_friction_jacobi.json`, `results/runs.json`, `results/tables.md`,
+`results/sampling.md` and `results/figures/`.
+
+## In short
+
+{met} of {len(checks)} acceptance criteria met at 1 kHz in Gauss-Seidel order (the list is
+below, with the numbers). ARC M_e: {arc_text}.
+
+## Which plant variant the paper's figures fit
+
+{_fit_section(summaries)}
+## Tables 3 and 4, both orders, and the check lists
+
+The paper column holds the figures section 5.2 prints in its text; the rest of Tables 3-4 is not
+in our copy (n/a). ratio = ours / paper.
+
+{tables_body(summaries, checks, jacobi_checks, stop)}
+## Acceptance check list, with the evidence where a criterion is not met
+
+{_checks_section(checks, sampling)}
+## Deviations from the printed paper and what each costs
+
+{_deviation_section(summaries, sampling)}
+## Sampling study
+
+Same gains, communication steps 1, 0.5 and 0.1 ms, Gauss-Seidel order, measured on the
+samples at whole milliseconds so that the figures compare with the 1 kHz ones.
+
+{sampling_text}
+## Figures (Gauss-Seidel, 1 kHz)
+
+{_figures_section()}
+## Wall time
+
+{wall}
+"""
