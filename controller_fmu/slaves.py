@@ -10,9 +10,10 @@ from typing import Any, ClassVar
 
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
+from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import ESO_BC_PARAMETERS, EsoBcController
 from controller_fmu.pid import PID_PARAMETERS, PidController
-from fmu_support.params import with_defaults
+from fmu_support.params import Param, with_defaults
 from fmu_support.slave import Signal, TableSlave
 
 RBF_SMC_PARAMETERS = with_defaults(ARC_PARAMETERS, RBF_SMC)
@@ -36,6 +37,19 @@ WEIGHT_NORMS = tuple(
 )
 
 
+DELAY_COMPENSATION = Param(
+    "delay_compensation",
+    "-",
+    "1",
+    0,
+    "1: compensate one communication step of loop delay (Jacobi hosts such as libcosim and "
+    "ecos) by running the law one step ahead on predicted measurements; 0: off",
+    lower=0,
+    upper=1,
+    integer=True,
+)
+
+
 class ControllerSlave(TableSlave):
     """Maps theta, p_L -> u and the diagnostic outputs onto a controller core."""
 
@@ -47,12 +61,19 @@ class ControllerSlave(TableSlave):
         super().__init_subclass__(**kwargs)
         if cls.DIAGNOSTICS:
             cls.OUTPUTS = (CONTROL, *cls.DIAGNOSTICS)
+        if cls.PARAMETERS and DELAY_COMPENSATION not in cls.PARAMETERS:
+            cls.PARAMETERS = (*cls.PARAMETERS, DELAY_COMPENSATION)
 
     def make_core(self, params: dict[str, float]) -> Any:
-        return self.CORE(**params)
+        compensate = params.pop(DELAY_COMPENSATION.name, 0)
+        core = self.CORE(**params)
+        return OneStepAhead(core) if compensate else core
 
     def advance(self, t: float, h: float) -> None:
-        self.u = self.core.step(t, self.theta, self.p_L)
+        if isinstance(self.core, OneStepAhead):
+            self.u = self.core.step(t, self.theta, self.p_L, h)
+        else:
+            self.u = self.core.step(t, self.theta, self.p_L)
 
     def publish(self) -> None:
         values = self.core.diagnostics() if self._phase == "initialized" else {}
