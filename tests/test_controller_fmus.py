@@ -9,19 +9,13 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from controller_fmu.slaves import (
-    ArcControllerSlave,
-    EsoBcControllerSlave,
-    PidControllerSlave,
-    RbfSmcControllerSlave,
-)
 from controller_fmu.trajectories import SCENARIOS
 from ehss.fmu_instance import instance
 from ehss.monolithic import run_closed_loop
 from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
+from tests.slaves import CONTROLLER_SLAVES as SLAVES
 
-SLAVES = (ArcControllerSlave, RbfSmcControllerSlave, EsoBcControllerSlave, PidControllerSlave)
 H = 1e-3
 SECONDS = 1.0
 

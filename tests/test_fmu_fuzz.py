@@ -12,22 +12,9 @@ from fmpy.fmi1 import FMICallException
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from controller_fmu.slaves import (
-    ArcControllerSlave,
-    EsoBcControllerSlave,
-    PidControllerSlave,
-    RbfSmcControllerSlave,
-)
 from ehss.fmu_instance import instance
-from plant_fmu.slave import EhssPlantSlave
+from tests.slaves import SLAVES
 
-SLAVES = (
-    EhssPlantSlave,
-    ArcControllerSlave,
-    RbfSmcControllerSlave,
-    EsoBcControllerSlave,
-    PidControllerSlave,
-)
 H = 1e-3
 CALLS = {"tried": 0, "refused": 0}
 

@@ -15,22 +15,11 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from controller_fmu.slaves import (
-    ArcControllerSlave,
-    EsoBcControllerSlave,
-    PidControllerSlave,
-    RbfSmcControllerSlave,
-)
+from controller_fmu.slaves import ArcControllerSlave
 from ehss.fmu_instance import Instance, instance
 from plant_fmu.slave import EhssPlantSlave
+from tests.slaves import SLAVES
 
-SLAVES = (
-    EhssPlantSlave,
-    ArcControllerSlave,
-    RbfSmcControllerSlave,
-    EsoBcControllerSlave,
-    PidControllerSlave,
-)
 H = 1e-3
 ERROR = 3
 
