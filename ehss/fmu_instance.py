@@ -3,7 +3,7 @@ scripts; the master keeps its own hot-path loop)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from ctypes import byref
 from pathlib import Path
@@ -32,6 +32,21 @@ def unpacked(path: Path | str) -> tuple[Any, str]:
     return _UNPACKED[key]
 
 
+def logging_callbacks(sink: Callable[[int, str], None]) -> fmi2CallbackFunctions:
+    """fmi2CallbackFunctions whose logger hands each message (status, text) to ``sink``.
+    Keep the returned object alive as long as the FMU instance."""
+
+    def logger(component: Any, instance: Any, status: int, category: Any, message: bytes) -> None:
+        sink(status, (message or b"").decode("utf-8", "replace"))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))
+    return callbacks
+
+
 class Instance:
     """An instantiated FMU, its value references by name, and the messages it logged."""
 
@@ -45,15 +60,13 @@ class Instance:
             modelIdentifier=self.md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self._callbacks))
+        self._callbacks = logging_callbacks(
+            lambda status, text: self.messages.append((status, text))
+        )
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
 
-    def _log(self, component, instance, status, category, message) -> None:  # noqa: ANN001
-        self.messages.append((status, message.decode("utf-8", "replace")))
+    def _log(self, status: int, text: str) -> None:
+        self.messages.append((status, text))
 
     def initialize(self, **params: float) -> None:
         self.fmu.setupExperiment(startTime=0.0)

@@ -35,7 +35,7 @@ import time
 from collections import deque
 from collections.abc import Collection, Iterator, Mapping, Sequence
 from contextlib import ExitStack, contextmanager, suppress
-from ctypes import POINTER, byref, c_double, c_uint
+from ctypes import POINTER, c_double, c_uint
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -98,15 +98,9 @@ class _Instance:
     """An instantiated FMU with its log, its value references and its buffers."""
 
     def __init__(self, name: str, md: Any, unzip_dir: str) -> None:
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
-        from fmpy.logging import addLoggerProxy
+        from fmpy.fmi2 import FMU2Slave
+
+        from ehss.fmu_instance import logging_callbacks
 
         self.name = name
         self.md = md
@@ -117,13 +111,8 @@ class _Instance:
         self.fmu = FMU2Slave(
             guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=self.model, instanceName=name
         )
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(callbacks))
-        self._callbacks = callbacks  # kept alive as long as the instance
-        self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
+        self._callbacks = logging_callbacks(self._logger)  # kept alive as long as the instance
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
         self.phase = "instantiated"
         dll = self.fmu.dll
         self.c = self.fmu.component
@@ -141,8 +130,8 @@ class _Instance:
         self.in_buf = np.empty(0)
         self.in_ptr: Any = None
 
-    def _logger(self, env: Any, instance: bytes, status: int, category: bytes, msg: bytes) -> None:
-        self.log.append((int(status), (msg or b"").decode("utf-8", "replace")))
+    def _logger(self, status: int, text: str) -> None:
+        self.log.append((int(status), text))
 
     def messages(self) -> str:
         """What the FMU logged that explains a failure: its errors, else its last message."""
