@@ -82,7 +82,8 @@ def _hosts(args: argparse.Namespace) -> int:
     if not args.stop > 0:
         raise ValueError(f"--stop {args.stop!r}: must be positive")
     names = args.hosts or list(ROWS)
-    rows = compare(Path(args.fmus), args.stop, names, lambda m: print(m, file=sys.stderr))
+    progress = lambda message: print(message, file=sys.stderr)  # noqa: E731
+    rows = compare(Path(args.fmus), args.stop, names, progress, args.loops)
     text = markdown(rows, args.stop)
     with atomic_path(Path(args.out) / "hosts.md") as tmp:
         tmp.write_text(text)
@@ -196,6 +197,7 @@ def make_parser() -> argparse.ArgumentParser:
     hosts.add_argument("--out", default="results", help="folder of hosts.md (default: results)")
     hosts.add_argument("--fmus", default="fmus", help="folder of the SSPs (default: fmus)")
     hosts.add_argument("--hosts", nargs="+", choices=HOST_ROWS, help="default: all")
+    hosts.add_argument("--loops", nargs="+", metavar="LOOP", help="e.g. arc_slow (default: all)")
     hosts.set_defaults(run=_hosts)
     val = sub.add_parser("validate", help="simulate an FMU with fmpy, check it against references")
     val.add_argument("fmu", help="the FMU")

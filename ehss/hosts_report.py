@@ -55,13 +55,21 @@ def compare(
     stop: float,
     host_names: Sequence[str] = ROWS,
     progress: Callable[[str], None] | None = None,
+    loops: Sequence[str] | None = None,
 ) -> list[Row]:
-    """Run every package of the table found in ``fmus`` to ``stop`` in every host."""
+    """Run every package of the table found in ``fmus`` (or only ``loops``, e.g. "arc_slow")
+    to ``stop`` in every host."""
     table = load_table()
+    every = [f"{c}_{s}" for c in table["controllers"] for s in table["scenarios"]]
+    unknown = sorted(set(loops or ()) - set(every))
+    if unknown:
+        raise hosts.HostError(f"unknown loop(s) {', '.join(unknown)} (known: {', '.join(every)})")
     rows: list[Row] = []
     for controller in table["controllers"]:
         for scenario in table["scenarios"]:
             loop = f"{controller}_{scenario}"
+            if loops and loop not in loops:
+                continue
             ssp = Path(fmus) / f"{loop}.ssp"
             if not ssp.is_file():
                 raise hosts.HostError(f"{ssp} not found: run `ehss build` first")
@@ -85,6 +93,8 @@ def _row(
         run = _run(host, ssp, stop, scenario)
     except hosts.HostError as err:
         return Row(loop, host, problem=str(err))
+    if host == REFERENCE:
+        ref = run  # the reference against itself: 0
     return Row(
         loop,
         host,

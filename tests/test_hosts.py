@@ -100,3 +100,20 @@ def test_ecos_without_the_libpython_preload_does_nothing_and_says_so(
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     rows = sum(1 for p in tmp_path.glob("*.csv") for _ in p.open()) if proc.returncode == 0 else 0
     assert rows < round(0.05 / hosts.STEP) + 2  # no complete run (typically no CSV at all)
+
+
+def test_ehss_hosts_writes_the_side_by_side_table(
+    ssps: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ehss.cli import main
+
+    folder = str(ssps["slow"].parent)
+    args = ["hosts", "--stop", "0.05", "--fmus", folder, "--out", str(tmp_path)]
+    assert main([*args, "--loops", "arc_slow", "arc_fast"]) == 0  # every host agrees
+    table = (tmp_path / "hosts.md").read_text()
+    assert capsys.readouterr().out.startswith(table)
+    rows = [line for line in table.splitlines() if line.startswith("| arc_")]
+    assert len(rows) == 2 * 5  # two loops, five runs each
+    jacobi = [float(row.split("|")[3]) for row in rows if "Gauss" not in row]
+    assert len(jacobi) == 8 and max(jacobi) <= hosts.ECOS_CSV_RESOLUTION + TOL
+    assert main([*args, "--loops", "nope"]) == 1
