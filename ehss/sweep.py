@@ -33,6 +33,7 @@ import shutil
 import signal
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -62,6 +63,7 @@ RESULT_COLUMNS = (
     "status",
     "time_reached",
     "wall_s",
+    "cpu_s",
     "error",
 )
 _INT = {"sample", "seed", "noise_seed"}
@@ -121,7 +123,7 @@ class SweepOutcome:
 
 def run_sample(ssp: Path, task: Task) -> dict[str, Any]:
     """Co-simulate one sample and return its row (the columns of ``table_columns``, in order)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     record = [f"{task.plant}.theta_true", f"{task.ctrl}.theta_ref", f"{task.ctrl}.u"]
     error = None
     try:
@@ -170,6 +172,7 @@ def run_sample(ssp: Path, task: Task) -> dict[str, Any]:
         "status": status,
         "time_reached": result.time_reached if result is not None else math.nan,
         "wall_s": time.perf_counter() - t0,
+        "cpu_s": time.process_time() - c0,
         "error": error or "",
     }
 
@@ -480,6 +483,7 @@ def run_sweep(
     )
     t0 = time.perf_counter()
     failures = 0
+    previous = _stop_on_sigterm()
     try:
         with closing(rows):
             for row in rows:
@@ -494,11 +498,25 @@ def run_sweep(
     except (KeyboardInterrupt, SimulationInterrupted):
         outcome.interrupted = True
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         outcome.wall_s = time.perf_counter() - t0
         bar.close()
         writer.close()
         _log_run(out, outcome)
     return outcome
+
+
+def _stop_on_sigterm() -> Any:
+    """In the main thread, make SIGTERM stop the sweep like Ctrl-C (rows kept, pool shut
+    down); returns the previous handler, or None where signals cannot be set."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, stop)
 
 
 def _log_run(out: Path, outcome: SweepOutcome) -> None:

@@ -215,6 +215,17 @@ def _wall_time(out: Path) -> tuple[float, list[str]]:
     return sum(r["wall_s"] for r in runs), sorted({r["engine"] for r in runs})
 
 
+def _loads(out: Path) -> str:
+    path = out / "runs.jsonl"
+    if not path.is_file():
+        return ""
+    runs = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line]
+    loads = [r["load_average_1min"] for r in runs if r.get("ran") and "load_average_1min" in r]
+    cores = {r.get("cores") for r in runs if r.get("ran")} - {None}
+    shown = f", {'/'.join(map(str, sorted(cores)))} cores" if cores else ""
+    return shown + (f", 1-min load average at the end {max(loads):g}" if loads else "")
+
+
 def write_report(spec: SweepSpec, out: Path) -> list[Path]:
     """Write ``summary.csv``, ``max_error.png`` and ``report.md`` of the sweep in ``out``."""
     out = Path(out)
@@ -236,7 +247,8 @@ def write_report(spec: SweepSpec, out: Path) -> list[Path]:
             nominal[f"{loop}_{scen}"] = nominal_plant(frozen, scen)
     total = spec.samples * len(spec.loops) * len(spec.scenarios)
     wall, engines = _wall_time(out)
-    run_s = sum(r["wall_s"] for r in rows)
+    cpu_s = sum(r["cpu_s"] for r in rows)
+    loads = _loads(out)
     dists = ", ".join(f"{d.name} {d.describe()}" for d in spec.parameters)
     text = "\n".join(
         [
@@ -246,8 +258,8 @@ def write_report(spec: SweepSpec, out: Path) -> list[Path]:
             f"samples done; {dists}; diverged: FMU error or M_e > {spec.diverged_deg:g} deg. "
             "Errors are of the true position, plant.theta_true - ctrl.theta_ref.",
             "",
-            f"Wall time {wall:.0f} s ({', '.join(engines) or 'unknown engine'}); the runs "
-            f"themselves {run_s:.0f} s of process time, {run_s / len(rows):.2f} s per run.",
+            f"Wall time {wall:.0f} s ({', '.join(engines) or 'unknown engine'}{loads}); the "
+            f"runs took {cpu_s:.0f} s of CPU, {cpu_s / len(rows):.2f} s per run.",
             "",
             "## Per controller and trajectory",
             "",

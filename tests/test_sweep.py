@@ -52,8 +52,11 @@ def _parse(doc: dict[str, Any]) -> Any:
 
 
 def _comparable(rows: list[dict[str, Any]], spec: Any) -> list[dict[str, Any]]:
-    """Rows in plan order without the wall time (the one column that is not a result)."""
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in sorted_rows(rows, spec)]
+    """Rows in plan order without the wall and CPU times (the columns that are not results)."""
+    return [
+        {k: v for k, v in r.items() if k not in ("wall_s", "cpu_s")}
+        for r in sorted_rows(rows, spec)
+    ]
 
 
 @pytest.fixture(scope="session")
