@@ -31,7 +31,7 @@ import math
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.dob import DisturbanceObserver
 from controller_fmu.levant import LevantDifferentiator
-from controller_fmu.rbf import RbfLayer, RbfNetwork, halton_centres
+from controller_fmu.rbf import RbfLayer, RbfLayer1D, RbfNetwork, graded_centres, halton_centres
 from controller_fmu.trajectories import Reference
 from fmu_support.params import check, defaults
 
@@ -64,6 +64,7 @@ class ArcController:
         self._g2_coef = (
             self._x3_per_pa * 4.0 * p["beta_e_nom"] * p["k_t_nom"] / p["V_t_nom"]
         )  # times sqrt(P_s - tanh(c_v u) p_L)
+        self._g2_min = p["g2_floor"] * self._g2_coef * math.sqrt(p["P_s"])
         n = int(p["n_nodes"])
         amp, w = p["ref_amplitude"], p["ref_frequency"]
         x3_range = self._x3_per_pa * p["P_s"]  # |x3| <= D_m P_s / J, Assumption 2
@@ -75,7 +76,17 @@ class ArcController:
         self.layer_o = RbfLayer(
             halton_centres(n, 4, p["rbf_span"]), p["rbf_width"], offsets, scales
         )
-        self.net_f1 = RbfNetwork(n, p["gamma_f1"], p["Gamma_f1"])
+        # f1 of (12) is a function of the velocity alone: optionally its own 1-D graded layer
+        self.f1_graded = p["f1_layout"] >= 0.5
+        if self.f1_graded:
+            centres, widths = graded_centres(n if n % 2 else n + 1, p["f1_c_min"], 2.0 * amp * w)
+            self.layer_f1: RbfLayer1D | None = RbfLayer1D(centres, widths)
+            n_f1 = centres.size
+        else:
+            self.layer_f1 = None
+            n_f1 = n
+        f1_bound = p["W_f1_max_fraction"] * self._x3_per_pa * p["P_s"]
+        self.net_f1 = RbfNetwork(n_f1, p["gamma_f1"], p["Gamma_f1"], bound=f1_bound)
         self.net_df1 = RbfNetwork(n, p["gamma_df1"], p["Gamma_df1"])
         self.net_f2 = RbfNetwork(n, p["gamma_f2"], p["Gamma_f2"])
         self.net_g2 = RbfNetwork(n, p["gamma_g2"], p["Gamma_g2"])
@@ -150,9 +161,14 @@ class ArcController:
         self.t_prev = t
         x3 = self._x3_per_pa * p_L
         # 1. differentiators (27), (28)
+        omega_prev = self.diff_theta.z[1]
         z = self.diff_theta.update(theta, dt)
         v = self.diff_x3.update(x3, dt)
         omega_est, acc_est, x3_rate = z[1], z[2], v[1]
+        if self.params["dob1_rate"] >= 0.5 and dt > 0.0:
+            acc_dob = (omega_est - omega_prev) / dt
+        else:
+            acc_dob = acc_est
         # 2. errors and surface (14), (44): e2 from the velocity estimate
         xd, vd, ad, jd = self.reference.derivatives(t)
         e1 = theta - xd
@@ -161,18 +177,20 @@ class ArcController:
         # 2. shared activation vectors of the two input sets (32)
         u_prev = self.u
         hx = self.layer_x.activate((theta, omega_est, x3))
+        h1 = self.layer_f1.activate(omega_est) if self.layer_f1 is not None else hx
         ho = self.layer_o.activate((theta, omega_est, x3, u_prev))
         # 3. outputs (33), (39), (46) and observers (37)
         nf1 = self.net_f1
-        f1_hat = nf1.output(hx)
+        f1_hat = nf1.output(h1)
         df1_hat = self.net_df1.output(hx)
         f2_hat = self.net_f2.output(hx)
         g2_nom = self.g2_nominal(p_L, u_prev)
-        g2_hat = max(g2_nom + self.net_g2.output(ho), p["g2_floor"] * g2_nom)
+        # floor of Assumption 2 at the nominal g2 of p_L = 0 (g2_nom itself is 0 at p_L = P_s)
+        g2_hat = max(g2_nom + self.net_g2.output(ho), self._g2_min)
         G1_hat = self.net_G1.output(ho) if self.use_dob else 0.0
         G2_hat = self.net_G2.output(ho)
         if self.use_dob:
-            d1_hat = self.dob1.update(acc_est - x3 - f1_hat, dt)
+            d1_hat = self.dob1.update(acc_dob - x3 - f1_hat, dt)
             d2_hat = self.dob2.update(x3_rate - f2_hat - g2_hat * u_prev - G1_hat, dt)
             d1_rate = self.dob1.rate
         else:
@@ -186,7 +204,7 @@ class ArcController:
         # 5. adaptation laws (36), (40), (47), used from the next step on
         kappa1_term = 1.0 / p["kappa1"] if self.use_dob else 0.0
         nf1 = self.net_f1
-        nf1.adapt(hx, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
+        nf1.adapt(h1, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
         self.net_df1.adapt(hx, self.net_df1.gamma * sigma, dt)
         self.net_f2.adapt(hx, self.net_f2.gamma * sigma, dt)
         self.net_g2.adapt(ho, 0.5 * self.net_g2.gamma * sigma * u_prev, dt)

@@ -8,6 +8,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --step 1e-4     # the same law at 0.1 ms
     .venv/bin/python scripts/arc_study.py --rbf-smc       # the RBF-SMC configuration
     .venv/bin/python scripts/arc_study.py --set eta2=500  # one parameter changed
+    .venv/bin/python scripts/arc_study.py --step 1e-4 --scaled   # gains scaled with the step
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ import time
 import numpy as np
 
 from controller_fmu.arc import ArcController, RbfSmcController
-from controller_fmu.arc_parameters import PRINTED_ARC
+from controller_fmu.arc_parameters import L_THETA, L_X3, PRINTED_ARC
+from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
@@ -27,6 +29,20 @@ from plant_fmu.model import EhssPlant
 
 PAPER_SLOW_MAX_DEG = 0.0148  # Section 5.2.1, the proposed controller
 TARGETS = {("slow", 100.0): 0.03, ("fast", 100.0): 0.05, ("slow", 0.0): 0.045, ("fast", 0.0): 0.08}
+
+
+def scaled_gains(step: float, eta1: float) -> dict[str, float]:
+    """The step-scaling rule of docs/deviations.md: eta2 = 1/(4T), phi = eta1/eta2, L T^2 fixed.
+
+    kappa1, kappa2 keep their 5 ms (scaling them with T destabilises the loop at any step).
+    """
+    r = 1e-3 / step
+    zeta = levant_gains(3, L_THETA * r * r)
+    xi = levant_gains(2, L_X3 * r * r)
+    eta2 = 1.0 / (4.0 * step)
+    gains = {"eta2": eta2, "phi": eta1 / eta2}
+    gains |= {f"zeta{i + 1}": zeta[i] for i in range(4)}
+    return gains | {f"xi{i + 1}": xi[i] for i in range(3)}
 
 
 def run_case(cls: type, scenario: str, c_f: float, stop: float, step: float, gains: dict) -> dict:
@@ -83,6 +99,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter"
     )
+    parser.add_argument(
+        "--scaled", action="store_true", help="scale eta2, phi and the differentiators with --step"
+    )
     parser.add_argument("--no-printed", action="store_true", help="skip the printed-gains table")
     parser.add_argument("--no-cost", action="store_true", help="skip the step-cost measurement")
     args = parser.parse_args(argv)
@@ -90,6 +109,9 @@ def main(argv: list[str] | None = None) -> None:
     name = "RBF-SMC" if args.rbf_smc else "ARC"
     print(f"paper, slow trajectory, proposed controller: M_e = {PAPER_SLOW_MAX_DEG} deg")
     overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    if args.scaled:
+        eta1 = cls().params["eta1"]
+        overrides = scaled_gains(args.step, eta1) | overrides
     title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
     print_table(title, cls, overrides, args.stop, args.step)
     if not args.no_printed:
@@ -100,6 +122,8 @@ def main(argv: list[str] | None = None) -> None:
     if not args.no_cost:
         median, p99 = step_cost(cls, {})
         print(f"\n{name} core step cost: median {median:.1f} us, p99 {p99:.1f} us")
+        median, p99 = step_cost(cls, PRINTED_ARC)
+        print(f"{name} core step cost, printed gains: median {median:.1f} us, p99 {p99:.1f} us")
 
 
 if __name__ == "__main__":

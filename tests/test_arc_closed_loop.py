@@ -20,7 +20,8 @@ from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
-# measured over 0-20 s at 1 ms (scripts/arc_study.py): 0.25 / 0.17 / 0.27 / 0.26 deg
+# measured over 0-20 s at 1 ms (scripts/arc_study.py): 0.2515 / 0.1708 / 0.2676 / 0.2577 deg;
+# over the 10 s of this test 0.243 / 0.170 / 0.268 / 0.258 deg, mu_e 0.046-0.066 deg
 MAX_ERROR_REACHED_DEG = 0.35
 
 
@@ -48,7 +49,7 @@ def test_closed_loop_tracks_within_the_reached_error(closed_loop):
     scenario, c_f, record, metrics = closed_loop
     assert metrics["max_deg"] < MAX_ERROR_REACHED_DEG
     # away from the start and the velocity reversals the error is several times smaller
-    assert metrics["mean_deg"] < 0.1
+    assert metrics["mean_deg"] < 0.08
 
 
 def test_diagnostics_carry_the_contract_names():
@@ -112,3 +113,13 @@ def test_rbf_smc_is_a_configuration_without_observers():
     run_closed_loop(EhssPlant(), c, 0.2)
     d = c.diagnostics()
     assert d["d1_hat"] == 0.0 and d["d2_hat"] == 0.0 and d["G1_hat"] == 0.0
+
+
+def test_f1_options_keep_the_core_contract():
+    """The graded 1-D f1 layer with projection (docs: tried, not adopted) is a working option."""
+    c = ArcController(f1_layout=1, Gamma_f1=1e-7, W_f1_max_fraction=0.1)
+    assert c.net_f1.weights.size == 51 and c.net_f1.bound > 0.0
+    run_closed_loop(EhssPlant(), c, 0.2)
+    limit = 0.1 * c.params["D_m"] * c.params["P_s"] / c.params["J"]
+    assert np.all(np.abs(c.net_f1.weights) <= limit)
+    assert np.isfinite(c.diagnostics()["W_f1_norm"])
