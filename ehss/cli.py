@@ -144,17 +144,22 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from ehss.reproduce import reproduce
+    from ehss.reproduce import regenerate, reproduce
 
-    report = reproduce(
-        Path(args.out),
-        fmus=Path(args.fmus),
-        jobs=args.jobs,
-        stop=args.stop,
-        sampling=args.sampling,
-        sampling_stop=args.sampling_stop,
-        docs=Path(args.docs) if args.docs else None,
-        quiet=args.quiet,
+    docs = Path(args.docs) if args.docs else None
+    report = (
+        regenerate(Path(args.out), docs)
+        if args.report_only
+        else reproduce(
+            Path(args.out),
+            fmus=Path(args.fmus),
+            jobs=args.jobs,
+            stop=args.stop,
+            sampling=args.sampling,
+            sampling_stop=args.sampling_stop,
+            docs=docs,
+            quiet=args.quiet,
+        )
     )
     print(report["tables"])
     where = f"{args.out} and {args.docs}" if args.docs else args.out
@@ -227,6 +232,11 @@ def make_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--docs", help="also write DOCS/results.md and DOCS/figures/")
     rep.add_argument("--quiet", action="store_true", help="no line per run")
+    rep.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: rewrite the tables (and --docs) from the JSON files in --out",
+    )
     rep.set_defaults(run=_reproduce)
     plot = sub.add_parser("plot", help="plot a result CSV (e.g. from fmpy simulate) to a PNG")
     plot.add_argument("csv", help="result CSV: first column time, quoted header")

@@ -304,29 +304,45 @@ def tables_markdown(
     return head + tables_body(summaries, checks, jacobi_checks, float(meta.get("stop", 20.0)))
 
 
+FIT_SPREAD = 0.02  # a known figure discriminates when the two variants differ by more
+FIT_FACTOR = 2.0  # ... and it is usable when ours is within this factor of the paper's on both
+
+
 def plant_fit(summaries: Summaries) -> dict[str, Any]:
-    """Which plant variant the paper's known figures fit (GS): per variant the mean |log(ours /
-    paper)| over every known figure, over the plant-determined PID figures alone, and the
-    number of known figures each variant is closer on."""
-    scores: dict[str, dict[str, float]] = {}
-    closer = dict.fromkeys(PLANTS, 0)
-    for p in PLANTS:
-        logs, pid = [], []
-        for (s, c, key), paper in PAPER.items():
-            ours = summaries[(p, "gs")][s][c][key]
-            err = abs(math.log(ours / paper)) if ours and ours > 0 else math.inf
-            logs.append(err)
-            if c == "pid":
-                pid.append(err)
-        scores[p] = {"all": float(np.mean(logs)), "pid": float(np.mean(pid))}
+    """Which plant variant the paper's known figures fit (GS, 1 kHz).
+
+    Per known figure and variant, err = |ln(ours / paper)|. A figure *discriminates* when the
+    two variants' values differ by more than ``FIT_SPREAD`` (relative), and it is *usable*
+    when ours is within ``FIT_FACTOR`` of the paper's on both (a law that misses the paper by
+    10x says something about the law, not the plant). ``best`` is the variant closer on more
+    usable discriminating figures (None if there are none or it is a tie); ``scores`` the mean
+    err per variant over every figure, for information."""
+    figures = []
     for (s, c, key), paper in PAPER.items():
-        errs = {}
-        for p in PLANTS:
-            ours = summaries[(p, "gs")][s][c][key]
-            errs[p] = abs(math.log(ours / paper)) if ours and ours > 0 else math.inf
-        closer[min(errs, key=errs.__getitem__)] += 1
-    best = min(PLANTS, key=lambda p: scores[p]["all"])
-    return {"scores": scores, "closer": closer, "best": best}
+        ours = {p: summaries[(p, "gs")][s][c][key] for p in PLANTS}
+        err = {p: abs(math.log(v / paper)) if v and v > 0 else math.inf for p, v in ours.items()}
+        vals = [v for v in ours.values() if v is not None and v > 0]
+        spread = (max(vals) / min(vals) - 1.0) if len(vals) == len(PLANTS) else math.inf
+        usable = all(e <= math.log(FIT_FACTOR) for e in err.values())
+        figures.append(
+            {
+                "figure": (s, c, key),
+                "paper": paper,
+                "ours": ours,
+                "err": err,
+                "discriminates": spread > FIT_SPREAD,
+                "usable": usable,
+                "closer": min(err, key=err.__getitem__),
+            }
+        )
+    votes = dict.fromkeys(PLANTS, 0)
+    for f in figures:
+        if f["usable"] and f["discriminates"]:
+            votes[f["closer"]] += 1
+    ranked = sorted(votes.items(), key=lambda kv: -kv[1])
+    best = ranked[0][0] if ranked[0][1] > ranked[1][1] else None
+    scores = {p: float(np.mean([f["err"][p] for f in figures])) for p in PLANTS}
+    return {"figures": figures, "votes": votes, "best": best, "scores": scores}
 
 
 # -- sampling study ----------------------------------------------------------------------------

@@ -18,8 +18,10 @@ from ehss.report import (
     ARC_BOUNDS,
     CONTROLLERS,
     FIGURES,
+    FIT_FACTOR,
+    FIT_SPREAD,
+    INDEXES,
     LABELS,
-    PAPER,
     PLANT_LABEL,
     PLANTS,
     SCENARIOS,
@@ -78,53 +80,51 @@ def _get(summaries: Summaries, plant: str, order: str, s: str, c: str, key: str)
 
 def _fit_section(summaries: Summaries) -> str:
     fit = plant_fit(summaries)
-    sc, closer, best = fit["scores"], fit["closer"], fit["best"]
-    other = next(p for p in PLANTS if p != best)
-    n = len(PAPER)
     rows = [
-        "| Known figure | Paper | " + " | ".join(f"ours, {PLANT_LABEL[p]}" for p in PLANTS) + " |",
-        "|---|---:|" + "---:|" * len(PLANTS),
+        "| Known figure | Paper | "
+        + " | ".join(f"ours, {PLANT_LABEL[p]}" for p in PLANTS)
+        + " | discriminates | usable |",
+        "|---|---:|" + "---:|" * len(PLANTS) + "---|---|",
     ]
-    for (s, c, key), paper in PAPER.items():
-        cells = []
-        for p in PLANTS:
-            v = _get(summaries, p, "gs", s, c, key)
-            cells.append(f"{fmt(v)} ({v / paper:.2f} x)")
+    for f in fit["figures"]:
+        s, c, key = f["figure"]
+        cells = [f"{fmt(f['ours'][p])} ({f['ours'][p] / f['paper']:.2f} x)" for p in PLANTS]
         rows.append(
-            f"| {s} {LABELS[c]} {key.split('_')[0]} | {paper} | " + " | ".join(cells) + " |"
+            f"| {s} {LABELS[c]} {INDEXES[key]} | {f['paper']} | "
+            + " | ".join(cells)
+            + f" | {'yes' if f['discriminates'] else 'no'} | {'yes' if f['usable'] else 'no'} |"
         )
-    spread = abs(sc[best]["all"] - sc[other]["all"]) / max(sc[other]["all"], 1e-12)
-    pid_best = min(PLANTS, key=lambda p: sc[p]["pid"])
-    if spread < 0.1:
+    used = [f for f in fit["figures"] if f["usable"] and f["discriminates"]]
+    named = "; ".join(
+        f"{f['figure'][0]} {LABELS[f['figure'][1]]} {INDEXES[f['figure'][2]]} closer on "
+        f"{PLANT_LABEL[f['closer']]}"
+        for f in used
+    )
+    if fit["best"] is not None:
         verdict = (
-            f"The known figures do **not** discriminate between the two variants: the mean "
-            f"|ln(ours / paper)| differs by {spread:.0%} only."
+            f"The paper's figures fit the **{PLANT_LABEL[fit['best']]}** plant better, on the "
+            f"evidence of {len(used)} usable figure(s) that tell the variants apart: {named}."
+            + (" Weak evidence: a single figure." if len(used) == 1 else "")
         )
+    elif used:
+        verdict = f"The usable figures that tell the variants apart split evenly: {named}."
     else:
-        verdict = f"The paper's known figures fit the **{PLANT_LABEL[best]}** plant better."
-    diffs = []
-    for c in CONTROLLERS:
-        parts = []
-        for s in SCENARIOS:
-            a = _get(summaries, "true", "gs", s, c, "max_deg")
-            b = _get(summaries, "smooth", "gs", s, c, "max_deg")
-            parts.append(f"{s} {fmt(a)} vs {fmt(b)}")
-        diffs.append(f"{LABELS[c]}: " + ", ".join(parts))
+        verdict = (
+            "None of the paper's known figures tells the two plant variants apart at the "
+            "precision we reproduce them: the paper's figures fit **neither variant better**."
+        )
     return (
-        f"{verdict}\n\nEvidence (Gauss-Seidel, 1 kHz): over the {n} figures the paper prints, the "
-        f"mean |ln(ours / paper)| is "
-        + ", ".join(f"{sc[p]['all']:.3f} on {PLANT_LABEL[p]}" for p in PLANTS)
-        + "; the variant is closer on "
-        + ", ".join(f"{closer[p]} of {n} ({PLANT_LABEL[p]})" for p in PLANTS)
-        + ". On the PID's three slow figures alone, which depend on the plant and a fixed linear "
-        "law only (no model, no adaptation, nothing of ours tuned), the mean |ln ratio| is "
-        + ", ".join(f"{sc[p]['pid']:.3f} ({PLANT_LABEL[p]})" for p in PLANTS)
-        + f": closer on {PLANT_LABEL[pid_best]}. The comparison-controller figures also depend on "
-        "our readings of each law (docs/deviations.md), so they weigh less than the PID's.\n\n"
+        f"{verdict}\n\nA known figure *discriminates* when our two variants differ by more than "
+        f"{FIT_SPREAD:.0%} on it, and is *usable* when ours is within a factor {FIT_FACTOR:g} of "
+        "the "
+        "paper's on both variants (a law that misses the paper by 10x speaks about the law, not "
+        "the plant). The PID's figures depend on the plant and a fixed linear law only (no "
+        "model, no adaptation), so where they are usable they check the plant itself. Mean "
+        "|ln(ours / paper)| over all known figures, for information: "
+        + ", ".join(f"{fit['scores'][p]:.3f} ({PLANT_LABEL[p]})" for p in PLANTS)
+        + ".\n\n"
         + "\n".join(rows)
-        + "\n\nWhat the friction variant changes, M_e [deg] c_f = 0 vs c_f = 100: "
-        + "; ".join(diffs)
-        + ".\n"
+        + "\n"
     )
 
 
@@ -226,7 +226,7 @@ def _deviation_section(summaries: Summaries, sampling: Mapping[str, Any] | None)
         f"| Valve saturation u_max = {limit:g} V (the paper gives none) | "
         "[deviations.md](deviations.md#valve-saturation-10-v) | "
         + (
-            f"none: the largest |u| is {fmt(top)} V, no run reaches the limit |"
+            f"none: the largest abs(u) is {fmt(top)} V, no run reaches the limit |"
             if not at_limit
             else f"runs reaching the limit: {', '.join(at_limit)} |"
         ),

@@ -207,8 +207,11 @@ def run_tasks(
             note(outcome, len(outcomes), len(todo))
 
     if jobs == 1:
-        for task in todo:
-            finished(run_task(fmus, task))
+        try:
+            for task in todo:
+                finished(run_task(fmus, task))
+        except SimulationInterrupted:  # Ctrl-C inside a run: the master stopped it cleanly
+            raise KeyboardInterrupt from None
         return outcomes
     pool = ProcessPoolExecutor(jobs, mp_context=get_context("spawn"), initializer=_ignore_sigint)
     try:
@@ -392,4 +395,58 @@ def reproduce(
         "tables": tables,
         "files": files,
         "wall_time_s": wall,
+    }
+
+
+def _outcome(record: Mapping[str, Any]) -> Outcome:
+    """An Outcome (without columns) from its ``run_record``."""
+    fields = ("controller", "scenario", "plant", "order", "step", "stop")
+    task = Task(**{k: record[k] for k in fields})
+    metrics = {k: math.nan if v is None else v for k, v in (record["metrics"] or {}).items()}
+    return Outcome(
+        task,
+        metrics or None,
+        record["complete"],
+        record["error"],
+        record["time_reached"],
+        record["wall_time_s"],
+        record["wall_time_s"],
+    )
+
+
+def regenerate(out: Path, docs: Path | None = None) -> dict[str, Any]:
+    """Rewrite ``tables.md``, ``sampling.md`` and (with ``docs``) the report from the JSON files
+    a reproduction left in ``out``, without running anything; the figures are the ones in
+    ``out/figures``. Returns what ``reproduce`` returns."""
+    from ehss import report
+
+    out = Path(out)
+    try:
+        doc = json.loads((out / "runs.json").read_text(encoding="utf-8"))
+        summaries = {
+            key: json.loads((out / name).read_text(encoding="utf-8"))
+            for key, name in SUMMARY_FILES.items()
+        }
+    except (OSError, ValueError) as err:
+        raise ReproduceError(f"{out}: no complete reproduction to report on ({err})") from None
+    meta = doc["meta"]
+    mains = [_outcome(r) for r in doc["runs"]]
+    checks = report.check_list(summaries, mains, "gs")
+    jacobi_checks = report.check_list(summaries, mains, "jacobi")
+    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks)
+    files = [write_text(tables, out / "tables.md")]
+    sampling_doc = None
+    if (out / "sampling.json").is_file():
+        sampling_doc = json.loads((out / "sampling.json").read_text(encoding="utf-8"))
+        files.append(write_text(report.sampling_markdown(sampling_doc), out / "sampling.md"))
+    if docs is not None:
+        files += report.write_docs(
+            Path(docs), out, summaries, checks, jacobi_checks, meta, sampling_doc
+        )
+    return {
+        "checks": checks,
+        "jacobi_checks": jacobi_checks,
+        "tables": tables,
+        "files": files,
+        "wall_time_s": meta["wall_time_s"],
     }
