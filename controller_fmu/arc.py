@@ -13,7 +13,8 @@ Order of one step at t_k with dt = t_k - t_{k-1}:
  2. e1, e2 (44), s (14); activations h(x), h(O) with x = [x1, x2_bar, x3] and
     O = [x1, x2_bar, x3, u_{k-1}] (32), one vector per input set shared by its networks;
  3. network outputs (33), (39), (46) with the current weights; DOBs (37) over dt with the
-    residual sampled at t_k and u_{k-1}, the input held over that interval;
+    residual sampled at t_k and u_{k-1}, the input held over that interval (by default the
+    type-2 reading of (37), ``dob1_order`` = ``dob2_order`` = 2; 1 = the printed first-order);
  4. sigma = s' + k s (15)/(44), s' from (17) with the estimates (or from the differentiator);
  5. weights (36), (40), (47) advanced over dt with sigma_k, h_k (exact for the linear
     leakage); they are used from the next step on;
@@ -29,7 +30,7 @@ from __future__ import annotations
 import math
 
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
-from controller_fmu.dob import DisturbanceObserver
+from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
 from controller_fmu.levant import LevantDifferentiator
 from controller_fmu.rbf import RbfLayer, RbfLayer1D, RbfNetwork, graded_centres, halton_centres
 from controller_fmu.trajectories import Reference
@@ -97,8 +98,18 @@ class ArcController:
             (p["zeta1"], p["zeta2"], p["zeta3"], p["zeta4"]), substeps
         )
         self.diff_x3 = LevantDifferentiator((p["xi1"], p["xi2"], p["xi3"]), substeps)
-        self.dob1 = DisturbanceObserver(p["kappa1"])
-        self.dob2 = DisturbanceObserver(p["kappa2"])
+        self.dob1_order = int(p["dob1_order"])
+        self.dob1 = (
+            Type2DisturbanceObserver(p["kappa1"], p["dob_rate_bound1"])
+            if self.dob1_order == 2
+            else DisturbanceObserver(p["kappa1"])
+        )
+        self.dob2 = (
+            Type2DisturbanceObserver(p["kappa2"], p["dob_rate_bound2"])
+            if int(p["dob2_order"]) == 2
+            else DisturbanceObserver(p["kappa2"])
+        )
+        self._stick_band = p["dob_stick_band"]
         self.reset()
 
     def reset(self) -> None:
@@ -190,7 +201,11 @@ class ArcController:
         G1_hat = self.net_G1.output(ho) if self.use_dob else 0.0
         G2_hat = self.net_G2.output(ho)
         if self.use_dob:
-            d1_hat = self.dob1.update(acc_dob - x3 - f1_hat, dt)
+            r1 = acc_dob - x3 - f1_hat
+            if isinstance(self.dob1, Type2DisturbanceObserver):
+                d1_hat = self.dob1.update(r1, dt, abs(omega_est) < self._stick_band)
+            else:
+                d1_hat = self.dob1.update(r1, dt)
             d2_hat = self.dob2.update(x3_rate - f2_hat - g2_hat * u_prev - G1_hat, dt)
             d1_rate = self.dob1.rate
         else:
@@ -202,7 +217,8 @@ class ArcController:
             s_dot = (acc_est - ad) + lam * e2
         sigma = s_dot + k * s
         # 5. adaptation laws (36), (40), (47), used from the next step on
-        kappa1_term = 1.0 / p["kappa1"] if self.use_dob else 0.0
+        # the observer's gain on f1_hat in d1_hat' (37): 1/kappa1, or l1 = 2/kappa1 (type 2)
+        kappa1_term = self.dob1_order / p["kappa1"] if self.use_dob else 0.0
         nf1 = self.net_f1
         nf1.adapt(h1, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
         self.net_df1.adapt(hx, self.net_df1.gamma * sigma, dt)

@@ -19,12 +19,19 @@ L_X3 = 1e8  # [rad/s5], bound on |x3^(3)| for (28)
 _ZETA = levant_gains(3, L_THETA)
 _XI = levant_gains(2, L_X3)
 
+# Type-2 observers (docs/deviations.md, "Eq. (37): type-2 observers"): the open loop of the
+# critically damped observer, (2 w s + w^2)/s^2 with w = 1/kappa, crosses 1 at
+# sqrt(2 + sqrt 5) w = 2.06 / kappa. That crossover is kept at the slowest pole k = 150 /s of the
+# surface loop (15), so the observers stay slower than the loop they feed: kappa = 2.06 / k.
+K_SURFACE = 150.0
+KAPPA_TYPE2 = math.sqrt(2.0 + math.sqrt(5.0)) / K_SURFACE  # 13.7 ms
+
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
     positive(
         "lam", "lambda", "1/s", 1000.0, "sliding-surface gain lambda, s = e2 + lambda e1 (14)"
     ),
-    positive("k", "k", "1/s", 150.0, "auxiliary-surface gain k, sigma = s' + k s (15)"),
+    positive("k", "k", "1/s", K_SURFACE, "auxiliary-surface gain k, sigma = s' + k s (15)"),
     non_negative("eta1", "eta_1", "rad/s3", 1000.0, "switching gain eta_1 on sgn(sigma), (43)"),
     non_negative("eta2", "eta_2", "1/s", 250.0, "proportional reaching gain eta_2 on sigma, (43)"),
     non_negative(
@@ -125,8 +132,68 @@ ARC_PARAMETERS: tuple[Param, ...] = (
     non_negative("Gamma_G1", "Gamma_G1", "1/s", 2e3, "leakage of the G1 weights, (40)"),
     non_negative("Gamma_G2", "Gamma_G2", "1/s", 1e-7, "leakage of the G2 weights, (47)"),
     # NN disturbance observers (37)
-    positive("kappa1", "kappa_1", "s", 0.005, "time constant of the d1 observer, (37)"),
-    positive("kappa2", "kappa_2", "s", 0.005, "time constant of the d2 observer, (37)"),
+    positive(
+        "kappa1",
+        "kappa_1",
+        "s",
+        KAPPA_TYPE2,
+        "time constant of the d1 observer (37); the type-2 default is sqrt(2 + sqrt 5) / k",
+    ),
+    positive(
+        "kappa2",
+        "kappa_2",
+        "s",
+        KAPPA_TYPE2,
+        "time constant of the d2 observer (37); the type-2 default is sqrt(2 + sqrt 5) / k",
+    ),
+    Param(
+        "dob1_order",
+        "-",
+        "1",
+        2,
+        "observer of the d1 residual of (37): 1 = the first-order lag (37) as printed; 2 = a "
+        "type-2 (critically damped, rate-state) observer of the same residual, d_hat' = q + "
+        "(2/kappa1)(r - d_hat), q' = (r - d_hat)/kappa1^2",
+        lower=1,
+        upper=2,
+        integer=True,
+    ),
+    Param(
+        "dob2_order",
+        "-",
+        "1",
+        2,
+        "observer of the d2 residual of (37): 1 = the first-order lag (37) as printed; 2 = a "
+        "type-2 (critically damped, rate-state) observer of the same residual, d_hat' = q + "
+        "(2/kappa2)(r - d_hat), q' = (r - d_hat)/kappa2^2",
+        lower=1,
+        upper=2,
+        integer=True,
+    ),
+    non_negative(
+        "dob_rate_bound1",
+        "delta_1",
+        "rad/s3",
+        0.0,
+        "type-2 d1 observer: its rate state q is projected onto |q| <= delta_1, the bound of "
+        "Assumption 3 on |d1'| (0: no projection)",
+    ),
+    non_negative(
+        "dob_rate_bound2",
+        "delta_2",
+        "rad/s4",
+        0.0,
+        "type-2 d2 observer: its rate state q is projected onto |q| <= delta_2, the bound of "
+        "Assumption 3 on |d2'| (0: no projection)",
+    ),
+    non_negative(
+        "dob_stick_band",
+        "-",
+        "rad/s",
+        0.0,
+        "type-2 d1 observer: its rate state q is frozen while |x2_bar| is below this band (a "
+        "stuck load; 0: never frozen)",
+    ),
     Param(
         "use_dob",
         "-",
@@ -163,6 +230,10 @@ ARC_PARAMETERS: tuple[Param, ...] = (
 
 # The Section 5.1 item-1 values as printed (with the typo fixes of docs/deviations.md only)
 PRINTED_ARC: dict[str, float] = {
+    "dob1_order": 1,
+    "dob2_order": 1,
+    "kappa1": 0.005,
+    "kappa2": 0.005,
     "eta2": 4.1e4,
     "phi": 0.0,
     "zeta1": 100.0,
@@ -177,3 +248,12 @@ PRINTED_ARC: dict[str, float] = {
 
 # Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers
 RBF_SMC: dict[str, float] = {"use_dob": 0, "eta1": 1500.0, "sigma_from_model": 0}
+
+# The first-order observers (37) as printed, with the rest of the final gains: the previous
+# default, kept for comparison (scripts/arc_study.py --first-order)
+FIRST_ORDER_DOB: dict[str, float] = {
+    "dob1_order": 1,
+    "dob2_order": 1,
+    "kappa1": 0.005,
+    "kappa2": 0.005,
+}

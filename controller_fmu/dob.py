@@ -41,3 +41,77 @@ class DisturbanceObserver:
             self.d_hat = residual + (self.d_hat - residual) * self._decay
         self.rate = (residual - self.d_hat) / self.kappa
         return self.d_hat
+
+
+class Type2DisturbanceObserver:
+    """A type-2 reading of eq. (37): the same residual r, observed by a critically damped
+    second-order filter with a rate state q (the estimate of d'),
+
+        d_hat' = q + l1 (r - d_hat),   q' = l2 (r - d_hat),   l1 = 2 / kappa, l2 = 1 / kappa^2.
+
+    Its error transfer (r - d_hat)/r = s^2 / (s + 1/kappa)^2 has no steady error for a ramp and
+    about (omega kappa)^2 of a slow sinusoid of frequency omega, where (37) lags by omega kappa.
+
+    Discretisation: with r held over dt, the error e = r - d_hat and q obey x' = A x with
+    A = [[-l1, -1], [l2, 0]], a double eigenvalue -w (w = 1/kappa). Its exponential in closed
+    form, exp(A t) = e^{-w t} (I + (A + w I) t), integrates the step exactly for any dt.
+
+    ``rate_bound`` > 0 projects q onto [-rate_bound, rate_bound] after each step: Assumption 3
+    bounds |d'|, so q may be confined to that bound (a projection of the rate estimate onto
+    its known set). ``rate`` is d_hat' = q + l1 (r - d_hat) at the latest residual, for (43).
+    """
+
+    def __init__(self, kappa: float, rate_bound: float = 0.0) -> None:
+        if not kappa > 0.0:
+            raise ValueError(f"kappa = {kappa!r} s must be positive")
+        if not rate_bound >= 0.0:
+            raise ValueError(f"rate_bound = {rate_bound!r} must be non-negative")
+        self.kappa = float(kappa)
+        self.w = 1.0 / self.kappa
+        self.rate_bound = float(rate_bound)
+        self.d_hat = 0.0
+        self.q = 0.0
+        self.rate = 0.0
+        self._dt = -1.0
+        self._phi = (1.0, 0.0, 0.0, 1.0)
+
+    def reset(self) -> None:
+        """Estimate, rate state and rate back to zero."""
+        self.d_hat = 0.0
+        self.q = 0.0
+        self.rate = 0.0
+
+    def transition(self, dt: float) -> tuple[float, float, float, float]:
+        """exp(A dt) of the (e, q) system as (a11, a12, a21, a22), cached for a repeated dt."""
+        if dt != self._dt:
+            w = self.w
+            decay = math.exp(-w * dt)
+            self._phi = (
+                decay * (1.0 - w * dt),
+                -decay * dt,
+                decay * w * w * dt,
+                decay * (1.0 + w * dt),
+            )
+            self._dt = dt
+        return self._phi
+
+    def update(self, residual: float, dt: float, freeze: bool = False) -> float:
+        """Over dt with the residual held: returns the new d_hat. ``freeze`` holds q (its
+        input l2 e is switched off), leaving d_hat' = q + l1 e, a first-order lag around q."""
+        if dt > 0.0:
+            e = residual - self.d_hat
+            q = self.q
+            if freeze:
+                decay = math.exp(-2.0 * self.w * dt)  # e' = -q - l1 e with q constant
+                e_inf = -q / (2.0 * self.w)
+                e = e_inf + (e - e_inf) * decay
+            else:
+                a11, a12, a21, a22 = self.transition(dt)
+                e, q = a11 * e + a12 * q, a21 * e + a22 * q
+                bound = self.rate_bound
+                if bound > 0.0:
+                    q = bound if q > bound else -bound if q < -bound else q
+            self.d_hat = residual - e
+            self.q = q
+        self.rate = self.q + 2.0 * self.w * (residual - self.d_hat)
+        return self.d_hat

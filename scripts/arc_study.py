@@ -9,6 +9,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --rbf-smc       # the RBF-SMC configuration
     .venv/bin/python scripts/arc_study.py --set eta2=500  # one parameter changed
     .venv/bin/python scripts/arc_study.py --step 1e-4 --scaled   # gains scaled with the step
+    .venv/bin/python scripts/arc_study.py --first-order  # also the first-order observers (37)
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import time
 import numpy as np
 
 from controller_fmu.arc import ArcController, RbfSmcController
-from controller_fmu.arc_parameters import L_THETA, L_X3, PRINTED_ARC
+from controller_fmu.arc_parameters import FIRST_ORDER_DOB, L_THETA, L_X3, PRINTED_ARC
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
@@ -34,7 +35,7 @@ TARGETS = {("slow", 100.0): 0.03, ("fast", 100.0): 0.05, ("slow", 0.0): 0.045, (
 def scaled_gains(step: float, eta1: float) -> dict[str, float]:
     """The step-scaling rule of docs/deviations.md: eta2 = 1/(4T), phi = eta1/eta2, L T^2 fixed.
 
-    kappa1, kappa2 keep their 5 ms (scaling them with T destabilises the loop at any step).
+    kappa1, kappa2 keep their values (scaling them with T destabilises the loop at any step).
     """
     r = 1e-3 / step
     zeta = levant_gains(3, L_THETA * r * r)
@@ -102,6 +103,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--scaled", action="store_true", help="scale eta2, phi and the differentiators with --step"
     )
+    parser.add_argument(
+        "--first-order",
+        action="store_true",
+        help="also the final gains with the first-order observers (37) as printed (kappa 5 ms)",
+    )
     parser.add_argument("--no-printed", action="store_true", help="skip the printed-gains table")
     parser.add_argument("--no-cost", action="store_true", help="skip the step-cost measurement")
     args = parser.parse_args(argv)
@@ -114,6 +120,9 @@ def main(argv: list[str] | None = None) -> None:
         overrides = scaled_gains(args.step, eta1) | overrides
     title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
     print_table(title, cls, overrides, args.stop, args.step)
+    if args.first_order:
+        title = f"{name}, final gains with the first-order observers (37)"
+        print_table(title, cls, overrides | FIRST_ORDER_DOB, args.stop, args.step)
     if not args.no_printed:
         print_table(f"{name}, gains as printed", cls, PRINTED_ARC, args.stop, args.step)
         printed_a = PRINTED_ARC | {"sigma_from_model": 0}

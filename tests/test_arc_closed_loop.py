@@ -2,7 +2,8 @@
 
 Issue 3's targets (max |e1| <= 0.03 / 0.05 deg on the smoothed plant, 0.045 / 0.08 deg with true
 friction) are NOT reached at the 1 kHz step; the assertions below are what is honestly reached,
-with a margin (docs/deviations.md, "ARC: results").
+with a margin (docs/deviations.md, "ARC: results"). The default observers are the type-2 reading
+of (37); the first-order observers as printed are checked to stay an option.
 """
 
 from __future__ import annotations
@@ -20,9 +21,11 @@ from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
-# measured over 0-20 s at 1 ms (scripts/arc_study.py): 0.2515 / 0.1708 / 0.2676 / 0.2577 deg;
-# over the 10 s of this test 0.243 / 0.170 / 0.268 / 0.258 deg, mu_e 0.046-0.066 deg
-MAX_ERROR_REACHED_DEG = 0.35
+# type-2 observers, measured over 0-20 s at 1 ms (scripts/arc_study.py): 0.156 / 0.133 / 0.159 /
+# 0.127 deg, mu_e 0.008-0.023 deg; over the 10 s of this test 0.159 / 0.134 / 0.162 / 0.129 deg
+# (the first-order observers (37): 0.243 / 0.170 / 0.268 / 0.258 deg, mu_e 0.046-0.066 deg)
+MAX_ERROR_REACHED_DEG = 0.2
+MEAN_ERROR_REACHED_DEG = 0.03
 
 
 @pytest.fixture(
@@ -49,7 +52,7 @@ def test_closed_loop_tracks_within_the_reached_error(closed_loop):
     scenario, c_f, record, metrics = closed_loop
     assert metrics["max_deg"] < MAX_ERROR_REACHED_DEG
     # away from the start and the velocity reversals the error is several times smaller
-    assert metrics["mean_deg"] < 0.08
+    assert metrics["mean_deg"] < MEAN_ERROR_REACHED_DEG
 
 
 def test_diagnostics_carry_the_contract_names():
@@ -123,3 +126,16 @@ def test_f1_options_keep_the_core_contract():
     limit = 0.1 * c.params["D_m"] * c.params["P_s"] / c.params["J"]
     assert np.all(np.abs(c.net_f1.weights) <= limit)
     assert np.isfinite(c.diagnostics()["W_f1_norm"])
+
+
+def test_first_order_observers_remain_an_option():
+    """FIRST_ORDER_DOB: (37) as printed, kappa = 5 ms, the previous default (0.17 deg here)."""
+    from controller_fmu.arc_parameters import FIRST_ORDER_DOB
+    from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
+
+    assert isinstance(ArcController().dob1, Type2DisturbanceObserver)
+    c = ArcController(**(SCENARIOS["slow"] | FIRST_ORDER_DOB))
+    assert isinstance(c.dob1, DisturbanceObserver) and isinstance(c.dob2, DisturbanceObserver)
+    record = run_closed_loop(EhssPlant(c_f=100.0), c, 3.0)
+    metrics = tracking_metrics(record["e1"], record["u"])
+    assert metrics["max_deg"] < 0.35 and metrics["chattering_v"] <= 0.02
