@@ -8,6 +8,9 @@ minus what the networks explain). With r held over a step of length dt the lag i
 exactly, d_hat <- r + (d_hat - r) exp(-dt / kappa), stable for any dt / kappa. The residual is the
 one sampled at the end of the interval (the newest sample), and g2_hat u uses the input u that was
 held over that interval: the previous step's output (docs/deviations.md).
+
+``Type2DisturbanceObserver`` is the type-2 reading of (37), the default (docs/deviations.md,
+"Eq. (37): type-2 observers"): the same residual with a rate state, no lag for a ramp.
 """
 
 from __future__ import annotations
