@@ -22,8 +22,12 @@ MODELS = [spec.model_identifier for spec in FMUS]
 def test_every_fmu_passes_validation_against_the_references_it_ships(
     model: str, fmu_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["validate", str(fmu_dir / f"{model}.fmu")]) == 0
+    status = main(["validate", str(fmu_dir / f"{model}.fmu")])
     out = capsys.readouterr().out.splitlines()
+    assert status == 0, (
+        "\n".join(out) + "\nIf the model's change is intended, regenerate and commit the "
+        "references: ehss build && ehss reference --update (docs/hosts.md)"
+    )
     names = read_csv(REFERENCE_DIR / f"{model}_ref.csv").dtype.names[1:]
     assert [line.split()[1].rstrip(":") for line in out[1:-1]] == list(names)  # one per variable
     assert all(line.split()[0] == "pass" for line in out[1:-1]) and out[-1] == "PASS"
