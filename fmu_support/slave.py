@@ -184,7 +184,8 @@ class TableSlave(Fmi2Slave):
             return action()
         except FmuError as err:
             self._fail(f"{what}: {err}")
-        except Exception as err:  # never let an exception reach pythonfmu (fmi2Fatal)
+        except BaseException as err:  # nothing may reach pythonfmu: it would be fmi2Fatal and
+            # pythonfmu frees the Python instance (a Ctrl-C inside the FMU included)
             self._fail(f"{what}: unexpected {type(err).__name__}: {err}")
         return default
 
@@ -243,7 +244,7 @@ class TableSlave(Fmi2Slave):
                 self._next_ns = end_ns
                 self.publish()
                 return True
-        except Exception:  # noqa: S110 - the checked path below reports it
+        except BaseException:  # noqa: S110 - the checked path below reports it
             pass
         return bool(
             self._guarded(
@@ -306,7 +307,7 @@ class TableSlave(Fmi2Slave):
                 for vr, value in zip(vrs, values, strict=True):
                     setattr(self, inputs[vr][0], value)
                 return
-        except Exception:  # noqa: S110 - the checked path below reports it
+        except BaseException:  # noqa: S110 - the checked path below reports it
             pass
         self._guarded("fmi2SetReal", lambda: self._set(vrs, values, Real))
 
@@ -339,7 +340,7 @@ class TableSlave(Fmi2Slave):
         try:  # the hot path
             names = self._real_names
             return [float(getattr(self, names[vr])) for vr in vrs]
-        except Exception:  # noqa: S110 - the checked path below reports it
+        except BaseException:  # noqa: S110 - the checked path below reports it
             pass
 
         def run() -> list[float]:
@@ -387,12 +388,15 @@ class TableSlave(Fmi2Slave):
     # -- FMU state: the registered variables and everything hidden in the core ----------------
 
     def _get_fmu_state(self) -> dict[str, Any]:
-        return {
-            "variables": {v.name: v.getter() for v in self.vars.values()},
-            "phase": self._phase,
-            "next_ns": self._next_ns,
-            "core": state_codec.capture(self.core),
-        }
+        def run() -> dict[str, Any]:
+            return {
+                "variables": {v.name: v.getter() for v in self.vars.values()},
+                "phase": self._phase,
+                "next_ns": self._next_ns,
+                "core": state_codec.capture(self.core),
+            }
+
+        return self._guarded("fmi2GetFMUstate", run, default={"error": "fmi2GetFMUstate failed"})
 
     def _set_fmu_state(self, saved: dict[str, Any]) -> None:
         def run() -> None:
@@ -412,12 +416,12 @@ class TableSlave(Fmi2Slave):
     def _fmu_state_to_bytes(saved: dict[str, Any]) -> bytes:
         try:
             return state_codec.to_bytes(saved)
-        except Exception as err:  # static: no logger here; setting it back reports the error
+        except BaseException as err:  # static: no logger here; setting it back reports it
             return state_codec.to_bytes({"error": f"serialization failed: {err}"})
 
     @staticmethod
     def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
         try:
             return state_codec.from_bytes(data)
-        except Exception as err:
+        except BaseException as err:
             return {"error": str(err)}
