@@ -14,7 +14,9 @@ Order of one step at t_k with dt = t_k - t_{k-1}:
     O = [x1, x2_bar, x3, u_{k-1}] (32), one vector per input set shared by its networks;
  3. network outputs (33), (39), (46) with the current weights; DOBs (37) over dt with the
     residual sampled at t_k and u_{k-1}, the input held over that interval (by default the
-    type-2 reading of (37), ``dob1_order`` = ``dob2_order`` = 2; 1 = the printed first-order);
+    type-2 reading of (37), ``dob1_order`` = ``dob2_order`` = 2; 1 = the printed first-order;
+    the d1 line in the velocity form, ``dob1_rate`` = 1: x2_bar' is the interval's change of
+    x2_bar over dt, not the acceleration estimate);
  4. sigma = s' + k s (15)/(44), s' from (17) with the estimates (or from the differentiator);
  5. weights (36), (40), (47) advanced over dt with sigma_k, h_k (exact for the linear
     leakage); they are used from the next step on;
@@ -28,6 +30,8 @@ or pickle of the object captures it all.
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
@@ -78,16 +82,27 @@ class ArcController:
             halton_centres(n, 4, p["rbf_span"]), p["rbf_width"], offsets, scales
         )
         # f1 of (12) is a function of the velocity alone: optionally its own 1-D graded layer
-        self.f1_graded = p["f1_layout"] >= 0.5
+        # or, f1_desired = 1, on the desired velocity x1d' (a desired-trajectory regressor)
+        self.f1_desired = 0.5 <= p["f1_desired"] < 1.5
+        # f1_desired = 2: a desired-compensation Coulomb term theta_c tanh(x1d'/c_min) beside
+        # the f1 network of (36) (Yao's DCARC regressor), theta_c' = gamma_f1d tanh(.) d1_hat
+        self.f1_coulomb = p["f1_desired"] >= 1.5
+        self.theta_c = p["f1_coulomb0"]
+        self.f1_graded = p["f1_layout"] >= 0.5 or self.f1_desired
         if self.f1_graded:
             centres, widths = graded_centres(n if n % 2 else n + 1, p["f1_c_min"], 2.0 * amp * w)
             self.layer_f1: RbfLayer1D | None = RbfLayer1D(centres, widths)
+            self._f1_centres = centres
+            self._f1_inv_b2 = 1.0 / widths**2
             n_f1 = centres.size
         else:
             self.layer_f1 = None
             n_f1 = n
         f1_bound = p["W_f1_max_fraction"] * self._x3_per_pa * p["P_s"]
-        self.net_f1 = RbfNetwork(n_f1, p["gamma_f1"], p["Gamma_f1"], bound=f1_bound)
+        if self.f1_desired:  # learns from the d1 observer's output: W' = gamma h d1_hat - Gamma W
+            self.net_f1 = RbfNetwork(n_f1, p["gamma_f1d"], p["Gamma_f1d"], bound=f1_bound)
+        else:
+            self.net_f1 = RbfNetwork(n_f1, p["gamma_f1"], p["Gamma_f1"], bound=f1_bound)
         self.net_df1 = RbfNetwork(n, p["gamma_df1"], p["Gamma_df1"])
         self.net_f2 = RbfNetwork(n, p["gamma_f2"], p["Gamma_f2"])
         self.net_g2 = RbfNetwork(n, p["gamma_g2"], p["Gamma_g2"])
@@ -124,6 +139,7 @@ class ArcController:
         self.u = 0.0  # the output held over the last interval (used by O and (37))
         self.u_unsat = 0.0
         self.diag: dict[str, float] = dict.fromkeys(self.diagnostic_names(), 0.0)
+        self.theta_c = self.params["f1_coulomb0"]
 
     def networks(self) -> tuple[RbfNetwork, ...]:
         """The six networks f1, f1', f2, g2, G1, G2."""
@@ -173,13 +189,15 @@ class ArcController:
         x3 = self._x3_per_pa * p_L
         # 1. differentiators (27), (28)
         omega_prev = self.diff_theta.z[1]
+        x3_prev = self.diff_x3.z[0]
         z = self.diff_theta.update(theta, dt)
         v = self.diff_x3.update(x3, dt)
         omega_est, acc_est, x3_rate = z[1], z[2], v[1]
-        if self.params["dob1_rate"] >= 0.5 and dt > 0.0:
-            acc_dob = (omega_est - omega_prev) / dt
-        else:
-            acc_dob = acc_est
+        # the velocity form of (37): the interval's change of the estimate in place of its rate
+        vel_form = p["dob1_rate"] >= 0.5 and dt > 0.0
+        acc_dob = (omega_est - omega_prev) / dt if vel_form else acc_est
+        x3_form = p["dob2_rate"] >= 0.5 and dt > 0.0
+        x3_rate_dob = (v[0] - x3_prev) / dt if x3_form else x3_rate
         # 2. errors and surface (14), (44): e2 from the velocity estimate
         xd, vd, ad, jd = self.reference.derivatives(t)
         e1 = theta - xd
@@ -188,12 +206,28 @@ class ArcController:
         # 2. shared activation vectors of the two input sets (32)
         u_prev = self.u
         hx = self.layer_x.activate((theta, omega_est, x3))
-        h1 = self.layer_f1.activate(omega_est) if self.layer_f1 is not None else hx
+        if self.f1_desired:
+            h1 = self.layer_f1.activate(vd)
+        elif self.layer_f1 is not None:
+            h1 = self.layer_f1.activate(omega_est)
+        else:
+            h1 = hx
         ho = self.layer_o.activate((theta, omega_est, x3, u_prev))
         # 3. outputs (33), (39), (46) and observers (37)
         nf1 = self.net_f1
         f1_hat = nf1.output(h1)
         df1_hat = self.net_df1.output(hx)
+        if self.f1_desired:  # d/dt W^T h(x1d') = x1d'' W^T h', h_j' = h_j (c_j - x1d') / b_j^2
+            f1_rate = ad * float(
+                np.dot(nf1.weights, h1 * (self._f1_centres - vd) * self._f1_inv_b2)
+            )
+        else:
+            f1_rate = 0.0
+        if self.f1_coulomb:
+            c_min = p["f1_c_min"]
+            s_c = math.tanh(vd / c_min)
+            f1_hat += self.theta_c * s_c
+            f1_rate += self.theta_c * (1.0 - s_c * s_c) * ad / c_min
         f2_hat = self.net_f2.output(hx)
         g2_nom = self.g2_nominal(p_L, u_prev)
         # floor of Assumption 2 at the nominal g2 of p_L = 0 (g2_nom itself is 0 at p_L = P_s)
@@ -206,7 +240,7 @@ class ArcController:
                 d1_hat = self.dob1.update(r1, dt, abs(omega_est) < self._stick_band)
             else:
                 d1_hat = self.dob1.update(r1, dt)
-            d2_hat = self.dob2.update(x3_rate - f2_hat - g2_hat * u_prev - G1_hat, dt)
+            d2_hat = self.dob2.update(x3_rate_dob - f2_hat - g2_hat * u_prev - G1_hat, dt)
             d1_rate = self.dob1.rate
         else:
             d1_hat = d2_hat = d1_rate = 0.0
@@ -219,8 +253,13 @@ class ArcController:
         # 5. adaptation laws (36), (40), (47), used from the next step on
         # the observer's gain on f1_hat in d1_hat' (37): 1/kappa1, or l1 = 2/kappa1 (type 2)
         kappa1_term = self.dob1_order / p["kappa1"] if self.use_dob else 0.0
+        if self.f1_coulomb and dt > 0.0:  # exact for the held drive: theta' = gamma s_c d1_hat
+            self.theta_c += p["gamma_f1d"] * s_c * d1_hat * dt
         nf1 = self.net_f1
-        nf1.adapt(h1, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
+        if self.f1_desired:  # the slow part of the lumped f1 + d1 that repeats with x1d'
+            nf1.adapt(h1, nf1.gamma * d1_hat, dt)
+        else:
+            nf1.adapt(h1, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
         self.net_df1.adapt(hx, self.net_df1.gamma * sigma, dt)
         self.net_f2.adapt(hx, self.net_f2.gamma * sigma, dt)
         self.net_g2.adapt(ho, 0.5 * self.net_g2.gamma * sigma * u_prev, dt)
@@ -234,6 +273,7 @@ class ArcController:
             - 0.5 * G2_hat
             - d2_hat
             - df1_hat
+            - f1_rate
             - d1_rate
             + jd
             - (lam + k) * (x3 + f1_hat + d1_hat - ad)

@@ -25,6 +25,12 @@ _XI = levant_gains(2, L_X3)
 # surface loop (15), so the observers stay slower than the loop they feed: kappa = 2.06 / k.
 K_SURFACE = 150.0
 KAPPA_TYPE2 = math.sqrt(2.0 + math.sqrt(5.0)) / K_SURFACE  # 13.7 ms
+# The d1 observer in the velocity form of (37) (dob1_rate = 1: the interval's change of x2_bar,
+# no acceleration estimate): the type-2 observer with the printed first-order observer's
+# high-frequency gain, l1 = 2 / kappa1 = 1 / kappa_printed (kappa_printed = 5 ms);
+# docs/deviations.md
+KAPPA_PRINTED = 0.005
+KAPPA1_VELOCITY = 2.0 * KAPPA_PRINTED  # 10 ms
 
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
@@ -87,9 +93,21 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "dob1_rate",
         "-",
         "1",
-        0,
+        1,
         "x2_bar' in the d1 observer (37): 0 = the acceleration estimate z2 of (27); 1 = the "
-        "derivative of the velocity estimate over the sampling interval",
+        "derivative of the velocity estimate over the sampling interval (the velocity form of "
+        "(37), exact for x2_bar linear over the interval)",
+        lower=0,
+        upper=1,
+        integer=True,
+    ),
+    Param(
+        "dob2_rate",
+        "-",
+        "1",
+        0,
+        "x3_bar' in the d2 observer (37): 0 = the rate estimate v2 of (28); 1 = the "
+        "derivative of the x3 estimate v1 over the sampling interval",
         lower=0,
         upper=1,
         integer=True,
@@ -105,6 +123,38 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         upper=1,
         integer=True,
     ),
+    Param(
+        "f1_desired",
+        "-",
+        "1",
+        0,
+        "1: the f1 network on the desired velocity x1d' (graded 1-D layout), learning the part "
+        "of d1_hat that repeats with x1d', W' = gamma_f1d h d1_hat - Gamma_f1d W; its rate "
+        "x1d'' W^T h' enters (43) beside the f1' network (0: the f1 network of (36)); 2: the "
+        "f1 network of (36) plus a desired-compensation Coulomb term theta_c tanh(x1d'/f1_c_min), "
+        "theta_c' = gamma_f1d tanh(x1d'/f1_c_min) d1_hat",
+        lower=0,
+        upper=2,
+        integer=True,
+    ),
+    non_negative(
+        "gamma_f1d",
+        "-",
+        "1/s",
+        5.0,
+        "learning rate of the desired-velocity f1 network (f1_desired = 1) or of theta_c (2)",
+    ),
+    Param(
+        "f1_coulomb0",
+        "theta_c0",
+        "rad/s2",
+        0.0,
+        "f1_desired = 2: initial value of the Coulomb term theta_c (friction opposes motion, so "
+        "a friction level F [N.m] is -F/J)",
+        lower=-1e5,
+        upper=1e5,
+    ),
+    non_negative("Gamma_f1d", "-", "1/s", 1e-7, "leakage of the desired-velocity f1 network"),
     positive(
         "f1_c_min",
         "-",
@@ -136,8 +186,9 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "kappa1",
         "kappa_1",
         "s",
-        KAPPA_TYPE2,
-        "time constant of the d1 observer (37); the type-2 default is sqrt(2 + sqrt 5) / k",
+        KAPPA1_VELOCITY,
+        "time constant of the d1 observer (37); the type-2 velocity-form default is twice the "
+        "printed 5 ms (the same high-frequency gain 2/kappa1 as the printed 1/kappa1)",
     ),
     positive(
         "kappa2",
@@ -230,6 +281,7 @@ ARC_PARAMETERS: tuple[Param, ...] = (
 
 # The Section 5.1 item-1 values as printed (with the typo fixes of docs/deviations.md only)
 PRINTED_ARC: dict[str, float] = {
+    "dob1_rate": 0,
     "dob1_order": 1,
     "dob2_order": 1,
     "kappa1": 0.005,
@@ -252,8 +304,13 @@ RBF_SMC: dict[str, float] = {"use_dob": 0, "eta1": 1500.0, "sigma_from_model": 0
 # The first-order observers (37) as printed, with the rest of the final gains: the previous
 # default, kept for comparison (scripts/arc_study.py --first-order)
 FIRST_ORDER_DOB: dict[str, float] = {
+    "dob1_rate": 0,
     "dob1_order": 1,
     "dob2_order": 1,
     "kappa1": 0.005,
     "kappa2": 0.005,
 }
+
+# The type-2 observers with the acceleration estimate z2 of (27) in the d1 residual and
+# kappa1 = kappa2 = 13.7 ms: the previous default (scripts/arc_study.py --acceleration-form)
+ACCELERATION_FORM_DOB: dict[str, float] = {"dob1_rate": 0, "kappa1": KAPPA_TYPE2}

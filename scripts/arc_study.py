@@ -10,6 +10,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --set eta2=500  # one parameter changed
     .venv/bin/python scripts/arc_study.py --step 1e-4 --scaled   # gains scaled with the step
     .venv/bin/python scripts/arc_study.py --first-order  # also the first-order observers (37)
+    .venv/bin/python scripts/arc_study.py --acceleration-form  # also the previous type-2 default
 """
 
 from __future__ import annotations
@@ -21,7 +22,13 @@ import time
 import numpy as np
 
 from controller_fmu.arc import ArcController, RbfSmcController
-from controller_fmu.arc_parameters import FIRST_ORDER_DOB, L_THETA, L_X3, PRINTED_ARC
+from controller_fmu.arc_parameters import (
+    ACCELERATION_FORM_DOB,
+    FIRST_ORDER_DOB,
+    L_THETA,
+    L_X3,
+    PRINTED_ARC,
+)
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
@@ -108,6 +115,11 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="also the final gains with the first-order observers (37) as printed (kappa 5 ms)",
     )
+    parser.add_argument(
+        "--acceleration-form",
+        action="store_true",
+        help="also the type-2 observers with the acceleration estimate in (37), kappa 13.7 ms",
+    )
     parser.add_argument("--no-printed", action="store_true", help="skip the printed-gains table")
     parser.add_argument("--no-cost", action="store_true", help="skip the step-cost measurement")
     args = parser.parse_args(argv)
@@ -123,6 +135,9 @@ def main(argv: list[str] | None = None) -> None:
     if args.first_order:
         title = f"{name}, final gains with the first-order observers (37)"
         print_table(title, cls, overrides | FIRST_ORDER_DOB, args.stop, args.step)
+    if args.acceleration_form:
+        title = f"{name}, final gains with the acceleration form of (37), kappa1 13.7 ms"
+        print_table(title, cls, overrides | ACCELERATION_FORM_DOB, args.stop, args.step)
     if not args.no_printed:
         print_table(f"{name}, gains as printed", cls, PRINTED_ARC, args.stop, args.step)
         printed_a = PRINTED_ARC | {"sigma_from_model": 0}

@@ -21,11 +21,12 @@ from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
-# type-2 observers, measured over 0-20 s at 1 ms (scripts/arc_study.py): 0.156 / 0.133 / 0.159 /
-# 0.127 deg, mu_e 0.008-0.023 deg; over the 10 s of this test 0.159 / 0.134 / 0.162 / 0.129 deg
-# (the first-order observers (37): 0.243 / 0.170 / 0.268 / 0.258 deg, mu_e 0.046-0.066 deg)
-MAX_ERROR_REACHED_DEG = 0.2
-MEAN_ERROR_REACHED_DEG = 0.03
+# type-2 observers, the d1 line in the velocity form of (37) with kappa1 = 10 ms, measured over
+# 0-10 s at 1 ms (scripts/arc_study.py): 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e 0.005-0.015 deg
+# (the acceleration form, kappa 13.7 ms: 0.156 / 0.133 / 0.159 / 0.127 deg; the first-order
+# observers (37): 0.243 / 0.170 / 0.268 / 0.258 deg, mu_e 0.046-0.066 deg)
+MAX_ERROR_REACHED_DEG = 0.15
+MEAN_ERROR_REACHED_DEG = 0.02
 
 
 @pytest.fixture(
@@ -139,3 +140,36 @@ def test_first_order_observers_remain_an_option():
     record = run_closed_loop(EhssPlant(c_f=100.0), c, 3.0)
     metrics = tracking_metrics(record["e1"], record["u"])
     assert metrics["max_deg"] < 0.35 and metrics["chattering_v"] <= 0.02
+
+
+def test_default_d1_observer_is_the_velocity_form():
+    """dob1_rate = 1: x2_bar' of (37) is the interval's change of x2_bar, kappa1 = 2 x 5 ms."""
+    from controller_fmu.arc_parameters import FIRST_ORDER_DOB, PRINTED_ARC
+
+    c = ArcController()
+    assert c.params["dob1_rate"] == 1 and c.params["kappa1"] == pytest.approx(0.010)
+    assert FIRST_ORDER_DOB["dob1_rate"] == 0 and PRINTED_ARC["dob1_rate"] == 0
+
+
+def test_desired_velocity_f1_rate_is_the_derivative_of_its_output():
+    """f1_desired = 1: the rate x1d'' W^T h'(x1d') fed to (43) is d/dt of W^T h(x1d'(t))."""
+    c = ArcController(f1_desired=1, **SCENARIOS["slow"])
+    rng = np.random.default_rng(3)
+    c.net_f1.weights[:] = rng.normal(0.0, 100.0, c.net_f1.weights.size)
+    w = c.net_f1.weights.copy()
+
+    def f1_at(t):
+        return float(np.dot(w, c.layer_f1.activate(c.reference.derivatives(t)[1])))
+
+    t, h = 1.9, 1e-6
+    _, vd, ad, _ = c.reference.derivatives(t)
+    h1 = c.layer_f1.activate(vd)
+    rate = ad * float(np.dot(w, h1 * (c._f1_centres - vd) * c._f1_inv_b2))
+    assert rate == pytest.approx((f1_at(t + h) - f1_at(t - h)) / (2 * h), rel=1e-5)
+
+
+def test_velocity_form_options_keep_the_core_contract():
+    """dob2_rate = 1 and f1_desired = 1 (tried, not adopted): bounded and finite."""
+    c = ArcController(dob2_rate=1, f1_desired=1, **SCENARIOS["fast"])
+    record = run_closed_loop(EhssPlant(c_f=0.0), c, 0.5)
+    assert np.all(np.isfinite(record["u"])) and np.isfinite(c.diagnostics()["W_f1_norm"])
