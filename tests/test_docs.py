@@ -1,0 +1,9 @@
+"""The generated parameter reference is up to date with the parameter tables."""
+
+from __future__ import annotations
+
+from ehss.docgen import DOC, render
+
+
+def test_parameters_doc_matches_the_tables() -> None:
+    assert DOC.read_text() == render(), "run `python -m ehss.docgen` and commit docs/parameters.md"
