@@ -242,8 +242,8 @@ def _deviation_section(summaries: Summaries, sampling: Mapping[str, Any] | None)
         )
         rows.append(f"| {group.split(' (')[0].split(' —')[0]}: {heading} | {link} | {cost} |")
     return (
-        "Every reading of the paper we made is in [docs/deviations.md](deviations.md) (and the "
-        "fragments under docs/_fragments/ not merged into it yet). The first three rows are "
+        "Every reading of the paper we made is in [docs/deviations.md](deviations.md). "
+        "The first three rows are "
         "costed here, from this reproduction's runs; the controller-internal readings are costed "
         "where their sections say so (A/B runs of each reading against the printed form are not "
         "part of `ehss reproduce`).\n\n" + "\n".join(rows) + "\n"
