@@ -20,12 +20,13 @@ from ehss.metrics import tracking_metrics
 from ehss.packages import load_table
 
 REFERENCE = "master"
-ROWS = ("master", "libcosim", "ecos", "ecospy", "master-gs")
+ROWS = ("master", "libcosim", "ecos", "ecospy", "master-comp", "master-gs")
 LABELS = {
     "master": "master (Jacobi, fmpy)",
     "libcosim": "libcosim (libcosimpy)",
     "ecos": "ecos CLI",
     "ecospy": "ecos engine (ecospy)",
+    "master-comp": "master (Jacobi, delay_compensation = 1)",
     "master-gs": "master (Gauss-Seidel)",
 }
 
@@ -47,6 +48,8 @@ class Row:
 def _run(host: str, ssp: Path, stop: float, scenario: str) -> hosts.HostRun:
     if host == "master-gs":
         return hosts.run_master(ssp, stop, order="gs")
+    if host == "master-comp":  # the controllers' one-step delay compensation, in Jacobi
+        return hosts.run_master(ssp, stop, overrides={"ctrl": {"delay_compensation": 1}})
     return hosts.run_host(host, ssp, stop, scenario)
 
 
@@ -120,8 +123,9 @@ def markdown(rows: Sequence[Row], stop: float) -> str:
         "Made by `ehss hosts --stop "
         f"{stop:g}` (docs/hosts.md). |dtheta| = max_k |theta(t_k) - theta_master(t_k)| against "
         "our master in Jacobi order, the order of libcosim and ecos. The ecos CLI's CSV holds 6 "
-        "decimals (|dtheta| <= 5e-7 rad is its rounding). Gauss-Seidel has no loop delay and "
-        "differs by design. Metrics: eqs. (62)-(64) of |e1| in degrees, max |u| and the "
+        "decimals (|dtheta| <= 5e-7 rad is its rounding). Gauss-Seidel has no loop delay, and the "
+        "delay-compensated controllers run one step ahead: both differ by design. "
+        "Metrics: eqs. (62)-(64) of |e1| in degrees, max |u| and the "
         "chattering index mean |u[k+1] - 2 u[k] + u[k-1]|. Wall time: load to recorded values.",
         "",
         "| loop | host | max abs dtheta [rad] | wall [s] | M_e [deg] | mu_e [deg] | sigma_e [deg] "
@@ -147,7 +151,7 @@ def disagreements(rows: Sequence[Row]) -> list[str]:
     """Jacobi hosts that failed or differ from our master by more than their resolution."""
     bad = []
     for row in rows:
-        if row.host == "master-gs":
+        if row.host in ("master-gs", "master-comp"):  # other timing by design
             continue
         if row.problem is not None:
             bad.append(f"{row.loop} {row.host}: {row.problem}")
