@@ -113,7 +113,9 @@ def test_ehss_hosts_writes_the_side_by_side_table(
     table = (tmp_path / "hosts.md").read_text()
     assert capsys.readouterr().out.startswith(table)
     rows = [line for line in table.splitlines() if line.startswith("| arc_")]
-    assert len(rows) == 2 * 5  # two loops, five runs each
-    jacobi = [float(row.split("|")[3]) for row in rows if "Gauss" not in row]
+    assert len(rows) == 2 * 6  # two loops, six runs each
+    jacobi = [
+        float(row.split("|")[3]) for row in rows if "Gauss" not in row and "compensation" not in row
+    ]
     assert len(jacobi) == 8 and max(jacobi) <= hosts.ECOS_CSV_RESOLUTION + TOL
     assert main([*args, "--loops", "nope"]) == 1
