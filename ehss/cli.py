@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-HOST_ROWS = ("master", "libcosim", "ecos", "ecospy", "master-gs")  # ehss.hosts_report.ROWS
+# the rows of ehss.hosts_report.ROWS
+HOST_ROWS = ("master", "libcosim", "ecos", "ecospy", "master-comp", "master-gs")
 
 
 def _build(args: argparse.Namespace) -> int:
