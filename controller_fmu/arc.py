@@ -38,19 +38,7 @@ from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
 from controller_fmu.levant import LevantDifferentiator
 from controller_fmu.rbf import RbfLayer, RbfLayer1D, RbfNetwork, graded_centres, halton_centres
 from controller_fmu.trajectories import Reference
-from fmu_support.params import check, defaults
-
-
-def _resolve(table: tuple, base: dict[str, float], overrides: dict[str, float]) -> dict:
-    names = {p.name for p in table}
-    unknown = set(overrides) - names
-    if unknown:
-        raise ValueError(f"unknown ARC controller parameter(s): {', '.join(sorted(unknown))}")
-    values = defaults(table) | base | overrides
-    errors = check(table, values)
-    if errors:
-        raise ValueError("; ".join(errors))
-    return {k: float(v) for k, v in values.items()}
+from fmu_support.params import resolve
 
 
 class ArcController:
@@ -59,7 +47,7 @@ class ArcController:
     _base: dict[str, float] = {}
 
     def __init__(self, **overrides: float) -> None:
-        self.params = _resolve(ARC_PARAMETERS, self._base, overrides)
+        self.params = resolve(ARC_PARAMETERS, self._base | overrides, "ARC controller")
         p = self.params
         self.reference = Reference(p["ref_amplitude"], p["ref_frequency"])
         self.use_dob = p["use_dob"] >= 0.5

@@ -61,9 +61,9 @@ import math
 
 import numpy as np
 
-from controller_fmu.sampled import NS_PER_S, discretise, validated
+from controller_fmu.sampled import NS_PER_S, discretise
 from controller_fmu.trajectories import Reference
-from fmu_support.params import Param, non_negative, positive
+from fmu_support.params import Param, non_negative, positive, resolve
 
 ESO_BC_PARAMETERS: tuple[Param, ...] = (
     # gains, section 5.1 item 3
@@ -128,7 +128,7 @@ class EsoBcController:
     """Section 5.1, controller 3: ESO-based backstepping, eqs. (59)-(60), repaired."""
 
     def __init__(self, **overrides: float) -> None:
-        self.params = validated(ESO_BC_PARAMETERS, overrides, "ESO-BC")
+        self.params = resolve(ESO_BC_PARAMETERS, overrides, "ESO-BC")
         p = self.params
         self._ref = Reference(p["ref_amplitude"], p["ref_frequency"])
         self._n_sub = int(p["n_sub"])

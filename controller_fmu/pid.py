@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import math
 
-from controller_fmu.sampled import NS_PER_S, validated
+from controller_fmu.sampled import NS_PER_S
 from controller_fmu.trajectories import Reference
-from fmu_support.params import Param, non_negative, positive
+from fmu_support.params import Param, non_negative, positive, resolve
 
 PID_PARAMETERS: tuple[Param, ...] = (
     non_negative("Kp", "K_p", "V/rad", 750.0, "proportional gain on e = x1d - theta, section 5.1"),
@@ -50,7 +50,7 @@ class PidController:
     """Section 5.1, controller 4: the PID law of the module docstring."""
 
     def __init__(self, **overrides: float) -> None:
-        self.params = validated(PID_PARAMETERS, overrides, "PID")
+        self.params = resolve(PID_PARAMETERS, overrides, "PID")
         p = self.params
         self._ref = Reference(p["ref_amplitude"], p["ref_frequency"])
         self.reset()

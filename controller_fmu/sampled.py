@@ -1,4 +1,4 @@
-"""Shared pieces of the sampled-data baseline cores (ESO-BC, PID): parameter validation and the
+"""Shared piece of the sampled-data baseline cores (ESO-BC, PID): the
 exact discretisation of a linear system whose inputs are linear (first-order hold) or constant
 (zero-order hold) over a step.
 
@@ -11,21 +11,7 @@ import math
 
 import numpy as np
 
-from fmu_support.params import Param, check, defaults
-
 NS_PER_S = 1_000_000_000
-
-
-def validated(table: tuple[Param, ...], overrides: dict[str, float], kind: str) -> dict[str, float]:
-    """Defaults of ``table`` updated by ``overrides``; ValueError names unknown or bad values."""
-    unknown = set(overrides) - {p.name for p in table}
-    if unknown:
-        raise ValueError(f"unknown {kind} parameter(s): {', '.join(sorted(unknown))}")
-    values = defaults(table) | overrides
-    errors = check(table, values)
-    if errors:
-        raise ValueError("; ".join(errors))
-    return {k: float(v) for k, v in values.items()}
 
 
 def expm(m: np.ndarray) -> np.ndarray:

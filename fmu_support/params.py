@@ -85,3 +85,16 @@ def with_defaults(table: tuple[Param, ...], overrides: dict[str, float]) -> tupl
     return tuple(
         replace(p, default=float(overrides[p.name])) if p.name in overrides else p for p in table
     )
+
+
+def resolve(table: tuple[Param, ...], overrides: dict[str, float], kind: str) -> dict[str, float]:
+    """The defaults of ``table`` updated by ``overrides``, as floats; ValueError names every
+    unknown parameter (``kind`` says whose) or value outside its domain."""
+    unknown = set(overrides) - {p.name for p in table}
+    if unknown:
+        raise ValueError(f"unknown {kind} parameter(s): {', '.join(sorted(unknown))}")
+    values = defaults(table) | overrides
+    errors = check(table, values)
+    if errors:
+        raise ValueError("; ".join(errors))
+    return {k: float(v) for k, v in values.items()}

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 
-from fmu_support.params import check, defaults
+from fmu_support.params import resolve
 from plant_fmu.integrator import DormandPrince
 from plant_fmu.noise import gaussian
 from plant_fmu.parameters import PLANT_PARAMETERS
@@ -39,20 +39,13 @@ class EhssPlant:
     """The plant core: ``step(t, h, u)`` advances theta, omega, p_L over [t, t + h] with u held."""
 
     def __init__(self, **overrides: float) -> None:
-        unknown = set(overrides) - {p.name for p in PLANT_PARAMETERS}
-        if unknown:
-            raise ValueError(f"unknown plant parameter(s): {', '.join(sorted(unknown))}")
-        values = defaults(PLANT_PARAMETERS) | overrides
-        errors = check(PLANT_PARAMETERS, values)
-        if abs(float(values["p_L0"])) > float(values["P_s"]):
-            errors.append(
-                f"parameter p_L0 = {values['p_L0']!r} Pa is outside [-P_s, P_s] with "
-                f"P_s = {values['P_s']!r} Pa"
-            )
-        if errors:
-            raise ValueError("; ".join(errors))
-        self.params = {k: float(v) for k, v in values.items()}
+        self.params = resolve(PLANT_PARAMETERS, overrides, "plant")
         p = self.params
+        if abs(p["p_L0"]) > p["P_s"]:
+            raise ValueError(
+                f"parameter p_L0 = {p['p_L0']!r} Pa is outside [-P_s, P_s] with P_s = "
+                f"{p['P_s']!r} Pa"
+            )
         self._coefficients()
         rtol = p["rel_tol"]
         # absolute tolerances: rtol times a nominal size of each state (1 rad, 1 rad/s, P_s)
