@@ -105,42 +105,42 @@ def _m(summaries: Summaries, plant: str, order: str, scn: str, ctrl: str, key: s
     return math.nan if value is None else float(value)
 
 
+def _every_run_within(
+    summaries: Summaries,
+    order: str,
+    runs: list[tuple[str, str, str]],
+    key: str,
+    limit: float,
+    label: str,
+) -> Check:
+    """Check that metric ``key`` [V] is <= ``limit`` in every run; names the runs over it, or
+    the largest."""
+    values = {r: _m(summaries, r[0], order, r[1], r[2], key) for r in runs}
+    over = [
+        f"{c} {s} c_f={PLANTS[p]:g}: {fmt(v)} V"
+        for (p, s, c), v in values.items()
+        if not v <= limit
+    ]
+    top = max(values, key=lambda r: values[r] if math.isfinite(values[r]) else math.inf)
+    detail = (
+        ("over: " + "; ".join(over))
+        if over
+        else f"largest {fmt(values[top])} V ({top[2]} {top[1]} c_f={PLANTS[top[0]]:g})"
+    )
+    return Check(f"{label} for every run", not over, detail)
+
+
 def step_checks(summaries: Summaries, order: str = "gs") -> list[Check]:
     """The criteria that depend on the loop only (not on run completeness): chattering, max |u|,
     the ordering, the ARC bounds, the PID figures; on ``summaries[(plant, order)]``."""
     checks = []
     limit = u_max()
     runs = [(p, s, c) for p in PLANTS for s in SCENARIOS for c in CONTROLLERS]
-    chat = {r: _m(summaries, r[0], order, r[1], r[2], "chattering_v") for r in runs}
-    bad = [
-        f"{c} {s} c_f={PLANTS[p]:g}: {fmt(v)} V"
-        for (p, s, c), v in chat.items()
-        if not v <= CHATTERING_MAX_V
-    ]
-    worst = max(chat, key=lambda r: chat[r] if math.isfinite(chat[r]) else math.inf)
-    checks.append(
-        Check(
-            f"chattering_v <= {CHATTERING_MAX_V} V for every run",
-            not bad,
-            ("over: " + "; ".join(bad))
-            if bad
-            else (f"largest {fmt(chat[worst])} V ({worst[2]} {worst[1]} c_f={PLANTS[worst[0]]:g})"),
-        )
-    )
-    umax = {r: _m(summaries, r[0], order, r[1], r[2], "max_abs_u") for r in runs}
-    over = [
-        f"{c} {s} c_f={PLANTS[p]:g}: {fmt(v)} V" for (p, s, c), v in umax.items() if not v <= limit
-    ]
-    top = max(umax, key=lambda r: umax[r] if math.isfinite(umax[r]) else math.inf)
-    checks.append(
-        Check(
-            f"max |u| <= u_max = {limit:g} V for every run",
-            not over,
-            ("over: " + "; ".join(over))
-            if over
-            else (f"largest {fmt(umax[top])} V ({top[2]} {top[1]} c_f={PLANTS[top[0]]:g})"),
-        )
-    )
+    for key, limit_v, label in (
+        ("chattering_v", CHATTERING_MAX_V, f"chattering_v <= {CHATTERING_MAX_V} V"),
+        ("max_abs_u", limit, f"max |u| <= u_max = {limit:g} V"),
+    ):
+        checks.append(_every_run_within(summaries, order, runs, key, limit_v, label))
     for p in PLANTS:
         for s in SCENARIOS:
             values = [_m(summaries, p, order, s, c, "max_deg") for c in ORDERING]
