@@ -126,6 +126,7 @@ class ArcController:
         self.t_prev: float | None = None
         self.u = 0.0  # the output held over the last interval (used by O and (37))
         self.u_unsat = 0.0
+        self._sample = (0.0, 0.0)  # the latest (theta, p_L)
         self.diag: dict[str, float] = dict.fromkeys(self.diagnostic_names(), 0.0)
         self.theta_c = self.params["f1_coulomb0"]
 
@@ -175,6 +176,7 @@ class ArcController:
         dt = 0.0 if self.t_prev is None else t - self.t_prev
         self.t_prev = t
         x3 = self._x3_per_pa * p_L
+        self._sample = (theta, p_L)
         # 1. differentiators (27), (28)
         omega_prev = self.diff_theta.z[1]
         x3_prev = self.diff_x3.z[0]
@@ -298,6 +300,25 @@ class ArcController:
         d["u_sw"] = u_sw
         d["u_unsat"] = u
         return self.u
+
+    def predict_measurements(self, h: float, u_held: float) -> tuple[float, float]:
+        """theta and p_L at t + h from this step's estimates, with u_held over [t, t + h].
+
+        Taylor to third order in the controller's own model: theta'' = x3 + f1_hat + d1_hat (11),
+        x3' = f2_hat + g2_hat u + G1_hat + d2_hat, the model the d2 observer (37) closes on.
+        Without the observers (RBF-SMC) that model lacks d1 and d2 (1e6 rad/s3 in (61)), so the
+        differentiators' rates are used instead: theta'' from (27), x3' from (28).
+        Used by the delay compensation (controller_fmu/delay.py).
+        """
+        theta, p_L = self._sample
+        d = self.diag
+        if not self.use_dob:
+            theta_ahead = theta + h * d["omega_est"] + h * h / 2.0 * d["acc_est"]
+            return theta_ahead, p_L + h * d["x3_rate_est"] / self._x3_per_pa
+        acc = self._x3_per_pa * p_L + d["f1_hat"] + d["d1_hat"]
+        x3_rate = d["f2_hat"] + d["g2_hat"] * u_held + d["G1_hat"] + d["d2_hat"]
+        theta_ahead = theta + h * d["omega_est"] + h * h / 2.0 * acc + h**3 / 6.0 * x3_rate
+        return theta_ahead, p_L + h * x3_rate / self._x3_per_pa
 
     def diagnostics(self) -> dict[str, float]:
         """The latest step's diagnostic values (theta_ref, e1, omega_est, sigma, d1_hat, ...)."""

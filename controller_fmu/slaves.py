@@ -43,7 +43,8 @@ DELAY_COMPENSATION = Param(
     "1",
     0,
     "1: compensate one communication step of loop delay (Jacobi hosts such as libcosim and "
-    "ecos) by running the law one step ahead on predicted measurements; 0: off",
+    "ecos) by running the law one step ahead on the measurements the controller predicts "
+    "(ARC, RBF-SMC; no effect on ESO-BC and PID, docs/hosts.md); 0: off",
     lower=0,
     upper=1,
     integer=True,
