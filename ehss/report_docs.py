@@ -151,8 +151,9 @@ def _evidence(sampling: Mapping[str, Any] | None) -> dict[str, str]:
             )
         else:
             out[crit] = (
-                f"sampling study (0-{stop:g} s): holds at none of h = {steps} s, so the step is "
-                "not the cause"
+                f"sampling study (0-{stop:g} s): holds at none of h = {steps} s with the same "
+                "gains; gains bound by the step (eta2 <= 1/(4h) of a sampled reaching law) are not "
+                "rescaled here, see docs/deviations.md, 'Sampling evidence', which rescales them"
             )
     return out
 
