@@ -314,3 +314,20 @@ FIRST_ORDER_DOB: dict[str, float] = {
 # The type-2 observers with the acceleration estimate z2 of (27) in the d1 residual and
 # kappa1 = kappa2 = 13.7 ms: the previous default (scripts/arc_study.py --acceleration-form)
 ACCELERATION_FORM_DOB: dict[str, float] = {"dob1_rate": 0, "kappa1": KAPPA_TYPE2}
+
+
+def step_scaled_gains(step: float, eta1: float) -> dict[str, float]:
+    """The step-bound gains for a communication step ``step`` [s] (docs/deviations.md, "Sampling
+    evidence"): the sampled reaching law's eta2 = 1/(4T) with phi = eta1/eta2, and the
+    differentiator gains for L T^2 fixed at its 1 ms value (the same sampling-error scale).
+
+    kappa1, kappa2 keep their values (scaling them with T destabilises the loop at any step). At
+    T = 1 ms this is the default table.
+    """
+    r = 1e-3 / step
+    zeta = levant_gains(3, L_THETA * r * r)
+    xi = levant_gains(2, L_X3 * r * r)
+    eta2 = 1.0 / (4.0 * step)
+    gains = {"eta2": eta2, "phi": eta1 / eta2}
+    gains |= {f"zeta{i + 1}": zeta[i] for i in range(4)}
+    return gains | {f"xi{i + 1}": xi[i] for i in range(3)}

@@ -29,14 +29,18 @@ def run_closed_loop(
     stop_time: float,
     step: float = 1e-3,
     order: str = "gs",
+    record_every: int = 1,
 ) -> dict[str, np.ndarray]:
     """Run plant and controller for round(stop_time / step) steps; returns recorded columns.
 
     ``order`` "gs" is Gauss-Seidel (no loop delay); "jacobi" feeds the plant the controller's
     previous output (one step of delay, as libcosim and ecos do), with u = 0 before the first.
+    ``record_every`` n records every n-th step only (a 10 us run on the 1 ms grid: n = 100).
     """
     if order not in ("gs", "jacobi"):
         raise ValueError(f"order must be 'gs' or 'jacobi', not {order!r}")
+    if record_every < 1:
+        raise ValueError(f"record_every must be a positive integer, not {record_every!r}")
     n = round(stop_time / step)
     rows: dict[str, list[float]] = {
         "time": [],
@@ -52,14 +56,15 @@ def run_closed_loop(
         theta, p_L = plant.measurement(t)
         omega = plant.omega
         u = controller.step(t, theta, p_L)
-        rows["time"].append(t)
-        rows["theta"].append(theta)
-        rows["omega"].append(omega)
-        rows["p_L"].append(p_L)
-        rows["theta_true"].append(plant.theta)
-        rows["u"].append(u)
-        for name, value in controller.diagnostics().items():
-            rows.setdefault(name, []).append(value)
+        if k % record_every == 0:
+            rows["time"].append(t)
+            rows["theta"].append(theta)
+            rows["omega"].append(omega)
+            rows["p_L"].append(p_L)
+            rows["theta_true"].append(plant.theta)
+            rows["u"].append(u)
+            for name, value in controller.diagnostics().items():
+                rows.setdefault(name, []).append(value)
         if order == "gs":
             u_held = u
         plant.step(t, h, u_held)

@@ -25,11 +25,9 @@ from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import (
     ACCELERATION_FORM_DOB,
     FIRST_ORDER_DOB,
-    L_THETA,
-    L_X3,
     PRINTED_ARC,
+    step_scaled_gains,
 )
-from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
@@ -37,20 +35,6 @@ from plant_fmu.model import EhssPlant
 
 PAPER_SLOW_MAX_DEG = 0.0148  # Section 5.2.1, the proposed controller
 TARGETS = {("slow", 100.0): 0.03, ("fast", 100.0): 0.05, ("slow", 0.0): 0.045, ("fast", 0.0): 0.08}
-
-
-def scaled_gains(step: float, eta1: float) -> dict[str, float]:
-    """The step-scaling rule of docs/deviations.md: eta2 = 1/(4T), phi = eta1/eta2, L T^2 fixed.
-
-    kappa1, kappa2 keep their values (scaling them with T destabilises the loop at any step).
-    """
-    r = 1e-3 / step
-    zeta = levant_gains(3, L_THETA * r * r)
-    xi = levant_gains(2, L_X3 * r * r)
-    eta2 = 1.0 / (4.0 * step)
-    gains = {"eta2": eta2, "phi": eta1 / eta2}
-    gains |= {f"zeta{i + 1}": zeta[i] for i in range(4)}
-    return gains | {f"xi{i + 1}": xi[i] for i in range(3)}
 
 
 def run_case(cls: type, scenario: str, c_f: float, stop: float, step: float, gains: dict) -> dict:
@@ -129,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
     overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
     if args.scaled:
         eta1 = cls().params["eta1"]
-        overrides = scaled_gains(args.step, eta1) | overrides
+        overrides = step_scaled_gains(args.step, eta1) | overrides
     title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
     print_table(title, cls, overrides, args.stop, args.step)
     if args.first_order:

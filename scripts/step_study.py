@@ -16,15 +16,13 @@ import argparse
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
-from arc_study import scaled_gains
-
 from controller_fmu.arc import ArcController, RbfSmcController
+from controller_fmu.arc_parameters import step_scaled_gains
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
-from fmu_support.timegrid import snapped_interval
+from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
 RECORD_EVERY = 1e-3  # [s]
@@ -33,9 +31,9 @@ RECORD_EVERY = 1e-3  # [s]
 def make_controller(name: str, scenario: str, step: float) -> object:
     ref = SCENARIOS[scenario]
     if name == "ARC":
-        return ArcController(**(ref | scaled_gains(step, 1000.0)))
+        return ArcController(**(ref | step_scaled_gains(step, 1000.0)))
     if name == "RBF-SMC":
-        return RbfSmcController(**(ref | scaled_gains(step, 1500.0)))
+        return RbfSmcController(**(ref | step_scaled_gains(step, 1500.0)))
     if name == "ESO-BC":
         return EsoBcController(**ref)
     return PidController(**ref)
@@ -45,18 +43,10 @@ def run_case(job: tuple[str, str, float, float, float]) -> tuple[tuple, dict, fl
     """One run; returns the job, its metrics on the 1 ms grid and its wall time."""
     name, scenario, c_f, step, stop = job
     controller, plant = make_controller(name, scenario, step), EhssPlant(c_f=c_f)
-    every = max(1, round(RECORD_EVERY / step))
-    e1, u_rec = [], []
     start = time.perf_counter()
-    for k in range(round(stop / step)):
-        t, h = snapped_interval(k * step, step)
-        theta, p_L = plant.measurement(t)
-        u = controller.step(t, theta, p_L)
-        if k % every == 0:
-            e1.append(controller.diagnostics()["e1"])
-            u_rec.append(u)
-        plant.step(t, h, u)
-    metrics = tracking_metrics(np.array(e1), np.array(u_rec))
+    every = max(1, round(RECORD_EVERY / step))
+    record = run_closed_loop(plant, controller, stop, step, record_every=every)
+    metrics = tracking_metrics(record["e1"], record["u"])
     return job, metrics, time.perf_counter() - start
 
 

@@ -173,3 +173,30 @@ def test_velocity_form_options_keep_the_core_contract():
     c = ArcController(dob2_rate=1, f1_desired=1, **SCENARIOS["fast"])
     record = run_closed_loop(EhssPlant(c_f=0.0), c, 0.5)
     assert np.all(np.isfinite(record["u"])) and np.isfinite(c.diagnostics()["W_f1_norm"])
+
+
+# Issue 3's targets on max |e1| [deg] and the chattering limit [V]
+TARGET_DEG = {
+    ("slow", 100.0): 0.03,
+    ("fast", 100.0): 0.05,
+    ("slow", 0.0): 0.045,
+    ("fast", 0.0): 0.08,
+}
+CHATTERING_LIMIT_V = 0.02
+
+
+@pytest.mark.parametrize(("scenario", "c_f"), sorted(TARGET_DEG))
+def test_the_same_law_meets_the_targets_when_the_step_allows_its_reaching_gain(
+    scenario: str, c_f: float
+) -> None:
+    """At 20 us with the step-bound gains (eta2 = 1/(4T), L T^2 fixed) the default law meets
+    every target over the start and the first reversals (0-1 s; over 0-20 s as well, see
+    docs/deviations.md, "Sampling evidence"); at 1 ms it does not (the fixture above)."""
+    from controller_fmu.arc_parameters import step_scaled_gains
+
+    step = 2e-5
+    controller = ArcController(**(SCENARIOS[scenario] | step_scaled_gains(step, 1000.0)))
+    record = run_closed_loop(EhssPlant(c_f=c_f), controller, 1.0, step, record_every=50)
+    metrics = tracking_metrics(record["e1"], record["u"])  # on the 1 ms grid
+    assert metrics["max_deg"] <= TARGET_DEG[(scenario, c_f)]
+    assert metrics["chattering_v"] <= CHATTERING_LIMIT_V
