@@ -257,3 +257,32 @@ def test_a_corrupt_serialized_state_is_refused(fmu_dir: Path) -> None:
             fmu.fmu.setFMUstate(state)
         assert any("invalid FMU state" in m for m in errors_of(fmu))
         assert len(run(fmu, EhssPlantSlave, 0, 3)) == 3
+
+
+def test_delay_compensated_state_continues_in_a_fresh_instance(fmu_dir: Path) -> None:
+    """The compensation's own state (the command held over the interval) is in the FMU state."""
+    slave = next(s for s in SLAVES if s.MODEL_IDENTIFIER == "ArcController")
+    path = fmu_path(fmu_dir, slave)
+
+    def initialize_compensated(fmu: Instance) -> None:
+        fmu.fmu.setupExperiment(startTime=0.0)
+        fmu.fmu.enterInitializationMode()
+        fmu.fmu.setInteger([fmu.vr["delay_compensation"]], [1])
+        fmu.fmu.exitInitializationMode()
+
+    with instance(path, "original") as fmu:
+        initialize_compensated(fmu)
+        compensated_rows = run(fmu, slave, 0, 300)
+        state = fmu.fmu.getFMUstate()
+        blob = fmu.fmu.serializeFMUstate(state)
+        fmu.fmu.freeFMUstate(state)
+        expected = run(fmu, slave, 300, 600)
+    with instance(path, "plain") as plain:
+        plain.initialize()
+        assert run(plain, slave, 0, 300) != compensated_rows  # the parameter took effect
+    with instance(path, "restored") as fresh:
+        initialize_compensated(fresh)
+        state = fresh.fmu.deSerializeFMUstate(blob)
+        fresh.fmu.setFMUstate(state)
+        fresh.fmu.freeFMUstate(state)
+        assert np.array_equal(np.array(run(fresh, slave, 300, 600)), np.array(expected))
