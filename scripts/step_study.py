@@ -3,9 +3,10 @@
 Runs each controller core with the plant core in a plain Gauss-Seidel loop at ``--step``,
 records e1 and u every 1 ms (so the chattering index stays comparable with the 1 kHz runs and a
 10 us run needs little memory), and prints M_e, mu_e, sigma_e (deg), the chattering index and
-max |u|. The ARC and the RBF-SMC take the step-scaling rule of scripts/arc_study.py
-(eta2 = 1/(4T), phi = eta1/eta2, L T^2 fixed); ESO-BC and PID are unchanged (they have no
-step-bound gain). Example (about 3 min per case at 10 us):
+max |u|. The ARC and the RBF-SMC take their step-bound gains
+(``controller_fmu.arc_parameters.step_scaled_gains``: eta2 = 1/(4T), phi = eta1/eta2,
+L T^2 fixed); ESO-BC and PID are unchanged (they have no step-bound gain). Example (about
+3 min per case at 10 us):
 
     .venv/bin/python scripts/step_study.py --step 1e-5 --controllers RBF-SMC ESO-BC PID
 """
@@ -30,10 +31,9 @@ RECORD_EVERY = 1e-3  # [s]
 
 def make_controller(name: str, scenario: str, step: float) -> object:
     ref = SCENARIOS[scenario]
-    if name == "ARC":
-        return ArcController(**(ref | step_scaled_gains(step, 1000.0)))
-    if name == "RBF-SMC":
-        return RbfSmcController(**(ref | step_scaled_gains(step, 1500.0)))
+    if name in ("ARC", "RBF-SMC"):
+        cls = ArcController if name == "ARC" else RbfSmcController
+        return cls(**(ref | step_scaled_gains(step, cls().params["eta1"])))
     if name == "ESO-BC":
         return EsoBcController(**ref)
     return PidController(**ref)
