@@ -56,6 +56,21 @@ def test_fast_trajectory_has_no_chattering() -> None:
     assert closed_loop("fast", 0.0)["chattering_v"] <= 0.02
 
 
+@pytest.mark.parametrize("c_f", [0.0, 100.0])
+def test_fast_trajectory_chattering_goes_at_a_tenth_of_the_step(c_f: float) -> None:
+    """The same law at 0.1 ms, measured on the 1 ms grid: the bursts fall under 0.02 V (0-5 s:
+    0.015 / 0.006 V against 0.033 / 0.028 V at 1 ms), so the sampling delay is part of it."""
+
+    def chattering(step: float) -> float:
+        controller = PidController(**SCENARIOS["fast"])
+        every = round(1e-3 / step)
+        run = run_closed_loop(EhssPlant(c_f=c_f), controller, 5.0, step, record_every=every)
+        return tracking_metrics(run["e1"], run["u"])["chattering_v"]
+
+    assert chattering(1e-3) > 0.02
+    assert chattering(1e-4) <= 0.02
+
+
 def test_derivative_filter_does_not_amplify_the_sampling() -> None:
     """A measured theta alternating by +-eps every sample gives |omega_f| <= 2 eps / T_f, not
     the 2 eps / h of a raw difference; a ramp gives its slope exactly in steady state."""
