@@ -200,3 +200,28 @@ def test_the_same_law_meets_the_targets_when_the_step_allows_its_reaching_gain(
     metrics = tracking_metrics(record["e1"], record["u"])  # on the 1 ms grid
     assert metrics["max_deg"] <= TARGET_DEG[(scenario, c_f)]
     assert metrics["chattering_v"] <= CHATTERING_LIMIT_V
+
+
+@pytest.mark.parametrize(("scenario", "c_f"), [("slow", 0.0), ("slow", 100.0), ("fast", 100.0)])
+def test_rbf_smc_beats_pid_at_the_step_where_its_reaching_gain_fits(
+    scenario: str, c_f: float
+) -> None:
+    """Issue 4's ordering RBF-SMC < PID: at 1 ms the RBF-SMC is at degrees (sigma ~ d2 / eta2 with
+    eta2 = 250 /s); at 10 us with its step-bound gains it is below the PID on these cases (0-1 s;
+    over 0-20 s as well, docs/deviations.md, RBF-SMC). On fast c_f = 0 it holds at no step tried
+    (a stick-slip limit cycle of the high-gain law)."""
+    from controller_fmu.arc_parameters import step_scaled_gains
+    from controller_fmu.pid import PidController
+
+    def max_error(controller: object, step: float) -> float:
+        every = round(1e-3 / step)
+        record = run_closed_loop(EhssPlant(c_f=c_f), controller, 1.0, step, record_every=every)
+        return tracking_metrics(record["e1"], record["u"])["max_deg"]
+
+    step = 1e-5
+    eta1 = RbfSmcController().params["eta1"]
+    ref = SCENARIOS[scenario]
+    rbf_smc_1ms = max_error(RbfSmcController(**ref), 1e-3)
+    pid = max_error(PidController(**ref), step)
+    assert rbf_smc_1ms > pid
+    assert max_error(RbfSmcController(**(ref | step_scaled_gains(step, eta1))), step) < pid
