@@ -89,11 +89,21 @@ def run_bench(
         raise ValueError(f"unknown loop(s) {', '.join(sorted(unknown))}; known: {', '.join(LOOPS)}")
     if runs < 1 or stop <= 0 or step <= 0:
         raise ValueError("runs must be >= 1, stop and step > 0")
-    context = multiprocessing.get_context("spawn")
-    figures = {}
-    for loop in loops:
-        with context.Pool(1) as pool:
-            figures[loop] = pool.apply(_bench_loop, (loop, str(fmus_dir), runs, stop, step))
+    # one worker process per loop (maxtasksperchild=1), from one pool that is closed and joined:
+    # a pool per loop left behind by its context manager's terminate() leaks its semaphores,
+    # which the resource tracker reports at exit
+    pool = multiprocessing.get_context("spawn").Pool(1, maxtasksperchild=1)
+    try:
+        figures = {
+            loop: pool.apply(_bench_loop, (loop, str(fmus_dir), runs, stop, step)) for loop in loops
+        }
+    except BaseException:
+        pool.terminate()  # Ctrl-C or a failed loop: do not wait for the worker
+        raise
+    else:
+        pool.close()
+    finally:
+        pool.join()
     return {
         "loops": figures,
         "settings": {"scenario": SCENARIO, "order": "gs", "stop": stop, "step": step, "runs": runs},
