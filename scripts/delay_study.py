@@ -1,0 +1,159 @@
+"""Delay-compensation predictors in the Jacobi loop (docs/hosts.md, "Delay compensation").
+
+Runs a controller core with the plant core in the plain Jacobi loop (one step of loop delay,
+``ehss.monolithic.run_closed_loop(order="jacobi")``) on both trajectories and both plants, with
+the compensation of ``controller_fmu/delay.py`` driven by one of the predictors below, and prints
+M_e [deg] per case and the largest chattering index. ``none`` is the uncompensated Jacobi loop,
+``gs`` the Gauss-Seidel loop; ``core`` is what the FMUs do (the core's own predictor, or no
+compensation for a core without one). The others are the alternatives measured and not adopted.
+
+    .venv/bin/python scripts/delay_study.py eso_bc taylor eso-model eso-state eso-held-u eso-law
+    .venv/bin/python scripts/delay_study.py pid taylor extrapolate
+    .venv/bin/python scripts/delay_study.py arc core taylor
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+from controller_fmu.arc import ArcController, RbfSmcController
+from controller_fmu.delay import OneStepAhead
+from controller_fmu.eso_bc import EsoBcController
+from controller_fmu.pid import PidController
+from controller_fmu.trajectories import SCENARIOS
+from ehss.metrics import tracking_metrics
+from ehss.monolithic import run_closed_loop
+from plant_fmu.model import EhssPlant
+
+H = 1e-3
+CORES = {
+    "arc": ArcController,
+    "rbf_smc": RbfSmcController,
+    "eso_bc": EsoBcController,
+    "pid": PidController,
+}
+Prediction = tuple[float, float]
+
+
+def taylor(core: Any, theta: float, p_L: float, u: float) -> Prediction:
+    """The first predictor: theta + h omega + h^2/2 acc, p_L + h p_L' from the diagnostics."""
+    d = core.diagnostics()
+    to_pa = core.params["J"] / core.params["D_m"]
+    theta_ahead = theta + H * d.get("omega_est", 0.0) + 0.5 * H * H * d.get("acc_est", 0.0)
+    return theta_ahead, p_L + H * d.get("x3_rate_est", 0.0) * to_pa
+
+
+def extrapolate(core: Any, theta: float, p_L: float, u: float) -> Prediction:
+    """Linear extrapolation of the samples, 2 y_k - y_k-1."""
+    previous = getattr(core, "_previous_sample", (theta, p_L))
+    core._previous_sample = (theta, p_L)
+    return 2.0 * theta - previous[0], 2.0 * p_L - previous[1]
+
+
+def _eso_rates(core: EsoBcController, p_L: float, u: float) -> tuple[float, float, float]:
+    """x3, theta'' and x3' of the ESO-BC's nominal model (60) with the held u."""
+    x3 = p_L * core.params["D_m"] / core.params["J"]
+    acc = x3 + core.f10(core.x2_hat) + core.d1_hat
+    sign_u = 1.0 if u > 0.0 else -1.0 if u < 0.0 else 0.0
+    x3_rate = core.f20(core.x2_hat, x3) + core.g20(x3, sign_u) * u + core.d2_hat
+    return x3, acc, x3_rate
+
+
+def eso_model(core: Any, theta: float, p_L: float, u: float) -> Prediction:
+    """A Taylor step of the ESO-BC's nominal model from the measurement."""
+    _, acc, x3_rate = _eso_rates(core, p_L, u)
+    theta_ahead = theta + H * core.x2_hat + 0.5 * H * H * acc + H**3 / 6.0 * x3_rate
+    return theta_ahead, p_L + H * x3_rate * core.params["J"] / core.params["D_m"]
+
+
+def eso_state(core: Any, theta: float, p_L: float, u: float) -> Prediction:
+    """The same step from the ESO's own states x1_hat, x3_hat (zero predicted innovation)."""
+    _, acc, x3_rate = _eso_rates(core, p_L, u)
+    theta_ahead = core.x1_hat + H * core.x2_hat + 0.5 * H * H * acc + H**3 / 6.0 * x3_rate
+    return theta_ahead, (core.x3_hat + H * x3_rate) * core.params["J"] / core.params["D_m"]
+
+
+PREDICTORS: dict[str, Callable[[Any, float, float, float], Prediction]] = {
+    "taylor": taylor,
+    "extrapolate": extrapolate,
+    "eso-model": eso_model,
+    "eso-state": eso_state,
+}
+
+
+class Compensated:
+    """controller_fmu.delay.OneStepAhead with another predictor (or the ESO-BC's law alone)."""
+
+    def __init__(self, core: Any, variant: str) -> None:
+        self.core, self.variant, self.u_held = core, variant, 0.0
+
+    def step(self, t: float, theta: float, p_L: float) -> float:
+        core = self.core
+        core.step(t, theta, p_L)
+        if self.variant == "eso-held-u":  # the ESO advances with the u the plant really holds
+            core.u = self.u_held
+        ahead = copy.deepcopy(core)
+        if self.variant == "eso-law":  # the law at t + h on the ESO propagated by its model
+            x3, acc, x3_rate = _eso_rates(core, p_L, self.u_held)
+            ahead.x2_hat = core.x2_hat + H * acc
+            ahead.x1_hat = core.x1_hat + H * core.x2_hat
+            u = ahead.control(t + H, ahead.x1_hat, x3 + H * x3_rate)
+        else:
+            predict = PREDICTORS.get(self.variant, eso_model)
+            u = ahead.step(t + H, *predict(core, theta, p_L, self.u_held))
+        self.u_held = u
+        return u
+
+    def diagnostics(self) -> dict[str, float]:
+        return self.core.diagnostics()
+
+
+class FmuCompensation:
+    """What the FMUs run with delay_compensation = 1 (controller_fmu/delay.py)."""
+
+    def __init__(self, core: Any) -> None:
+        self.ahead = OneStepAhead(core)
+
+    def step(self, t: float, theta: float, p_L: float) -> float:
+        return self.ahead.step(t, theta, p_L, H)
+
+    def diagnostics(self) -> dict[str, float]:
+        return self.ahead.diagnostics()
+
+
+def run_case(job: tuple[str, str, str, float, float]) -> dict[str, float]:
+    name, variant, scenario, c_f, stop = job
+    core = CORES[name](**SCENARIOS[scenario])
+    order = "gs" if variant == "gs" else "jacobi"
+    if variant == "core":
+        core = FmuCompensation(core)
+    elif variant not in ("gs", "none"):
+        core = Compensated(core, variant)
+    record = run_closed_loop(EhssPlant(c_f=c_f), core, stop, H, order=order)
+    return tracking_metrics(record["e1"], record["u"])
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("controller", choices=sorted(CORES))
+    variants = ["gs", "none", "core", *PREDICTORS, "eso-held-u", "eso-law"]
+    parser.add_argument("variants", nargs="+", choices=variants)
+    parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
+    args = parser.parse_args(argv)
+    cases = [(s, c_f) for s in ("slow", "fast") for c_f in (0.0, 100.0)]
+    print("M_e [deg] slow c_f=0 / slow 100 / fast 0 / fast 100, largest chattering [V]")
+    with ProcessPoolExecutor(2) as pool:
+        for variant in args.variants:
+            jobs = [(args.controller, variant, s, c_f, args.stop) for s, c_f in cases]
+            metrics = list(pool.map(run_case, jobs))
+            m_e = " / ".join(f"{m['max_deg']:.4f}" for m in metrics)
+            chattering = max(m["chattering_v"] for m in metrics)
+            print(f"{args.controller} {variant:12s} {m_e}  {chattering:.4f} V", flush=True)
+
+
+if __name__ == "__main__":
+    main()
