@@ -16,8 +16,8 @@ loop worse than no prediction (docs/hosts.md, "Delay compensation").
 
 The copy is discarded, so predictions never feed back into the estimators (feeding them the
 predicted samples instead puts each estimator's own output into its input and makes it
-chatter). Diagnostics are the real core's, at t_k. Cost: one deep copy and one extra step of the
-core per step.
+chatter). Diagnostics are the real core's, at t_k. Cost: one copy (``copy_for_prediction`` where
+the core has it, else a deep copy) and one extra step of the core per step.
 """
 
 from __future__ import annotations
@@ -40,7 +40,9 @@ class OneStepAhead:
         u = core.step(t, theta, p_L)
         if self.predicts:
             theta_ahead, p_ahead = core.predict_measurements(h, self.u_held)
-            u = copy.deepcopy(core).step(t + h, theta_ahead, p_ahead)
+            copy_of = getattr(core, "copy_for_prediction", None)
+            ahead = copy_of() if copy_of is not None else copy.deepcopy(core)
+            u = ahead.step(t + h, theta_ahead, p_ahead)
         self.u_held = u
         return u
 

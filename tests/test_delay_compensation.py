@@ -80,3 +80,20 @@ def test_the_arc_prediction_is_closer_to_the_next_sample_than_the_held_one() -> 
     # p_L: only slightly closer (its sample-to-sample change is mostly the hydraulic mode,
     # which the controller's model does not resolve; measured 0.86 of the held error)
     assert predicted_err[1] < held_err[1]
+
+
+def test_the_arc_look_ahead_copy_steps_like_a_deep_copy_and_leaves_the_core_alone() -> None:
+    import copy
+
+    from controller_fmu.arc import ArcController
+    from controller_fmu.trajectories import SLOW
+
+    h = 1e-3
+    core, twin = ArcController(**SLOW), ArcController(**SLOW)
+    for k in range(300):
+        t = k * h
+        theta, p_L = 0.01 * (1.0 - np.cos(3.0 * t)), 2e5 * np.sin(5.0 * t)
+        assert core.step(t, theta, p_L) == twin.step(t, theta, p_L)
+        ahead = core.copy_for_prediction().step(t + h, theta, p_L)
+        assert ahead == copy.deepcopy(twin).step(t + h, theta, p_L)
+    assert core.diagnostics() == twin.diagnostics()
