@@ -9,20 +9,20 @@ output: the plant holds it over [t_k+1, t_k+2], the interval it was computed for
 
 The prediction is the core's own (``predict_measurements(h, u_held)``), made with the command
 the plant really holds over [t_k, t_k+1]: the one this wrapper output at the previous step. The
-ARC and RBF-SMC predict from their model estimates (``ArcController.predict_measurements``). A
-core without that method is not compensated: its command for t_k is output as without
+ARC predicts from its model estimates, the RBF-SMC from its differentiators
+(``ArcController.predict_measurements``, with ``copy_for_prediction`` for the look-ahead copy). A
+core without those methods is not compensated: its command for t_k is output as without
 compensation. That is the ESO-BC and the PID, for which every predictor measured made the Jacobi
 loop worse than no prediction (docs/hosts.md, "Delay compensation").
 
 The copy is discarded, so predictions never feed back into the estimators (feeding them the
 predicted samples instead puts each estimator's own output into its input and makes it
-chatter). Diagnostics are the real core's, at t_k. Cost: one copy (``copy_for_prediction`` where
-the core has it, else a deep copy) and one extra step of the core per step.
+chatter). Diagnostics are the real core's, at t_k. Cost: one copy and one extra step of the core
+per step.
 """
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 
@@ -40,9 +40,7 @@ class OneStepAhead:
         u = core.step(t, theta, p_L)
         if self.predicts:
             theta_ahead, p_ahead = core.predict_measurements(h, self.u_held)
-            copy_of = getattr(core, "copy_for_prediction", None)
-            ahead = copy_of() if copy_of is not None else copy.deepcopy(core)
-            u = ahead.step(t + h, theta_ahead, p_ahead)
+            u = core.copy_for_prediction().step(t + h, theta_ahead, p_ahead)
         self.u_held = u
         return u
 
