@@ -20,6 +20,8 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
+import numpy as np
+
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
@@ -125,8 +127,9 @@ class FmuCompensation:
         return self.ahead.diagnostics()
 
 
-def run_case(job: tuple[str, str, str, float, float]) -> dict[str, float]:
-    name, variant, scenario, c_f, stop = job
+def run_case(job: tuple[str, str, str, float, float, float]) -> dict[str, float]:
+    """One run's metrics; ``max_after`` is M_e over t >= ``after`` (past the start)."""
+    name, variant, scenario, c_f, stop, after = job
     core = CORES[name](**SCENARIOS[scenario])
     order = "gs" if variant == "gs" else "jacobi"
     if variant == "core":
@@ -134,7 +137,10 @@ def run_case(job: tuple[str, str, str, float, float]) -> dict[str, float]:
     elif variant not in ("gs", "none"):
         core = Compensated(core, variant)
     record = run_closed_loop(EhssPlant(c_f=c_f), core, stop, H, order=order)
-    return tracking_metrics(record["e1"], record["u"])
+    metrics = tracking_metrics(record["e1"], record["u"])
+    late = record["time"] >= after
+    metrics["max_after"] = float(np.degrees(np.max(np.abs(record["e1"][late]))))
+    return metrics
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -143,16 +149,25 @@ def main(argv: list[str] | None = None) -> None:
     variants = ["gs", "none", "core", *PREDICTORS, "eso-held-u", "eso-law"]
     parser.add_argument("variants", nargs="+", choices=variants)
     parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
+    parser.add_argument(
+        "--after", type=float, default=0.5, help="also M_e over t >= AFTER [s] (default 0.5)"
+    )
     args = parser.parse_args(argv)
     cases = [(s, c_f) for s in ("slow", "fast") for c_f in (0.0, 100.0)]
-    print("M_e [deg] slow c_f=0 / slow 100 / fast 0 / fast 100, largest chattering [V]")
+    print(
+        f"M_e [deg] slow c_f=0 / slow 100 / fast 0 / fast 100, the same over t >= {args.after:g} s,"
+        " largest chattering [V]"
+    )
     with ProcessPoolExecutor(2) as pool:
         for variant in args.variants:
-            jobs = [(args.controller, variant, s, c_f, args.stop) for s, c_f in cases]
+            jobs = [(args.controller, variant, s, c_f, args.stop, args.after) for s, c_f in cases]
             metrics = list(pool.map(run_case, jobs))
             m_e = " / ".join(f"{m['max_deg']:.4f}" for m in metrics)
+            late = " / ".join(f"{m['max_after']:.4f}" for m in metrics)
             chattering = max(m["chattering_v"] for m in metrics)
-            print(f"{args.controller} {variant:12s} {m_e}  {chattering:.4f} V", flush=True)
+            print(
+                f"{args.controller} {variant:12s} {m_e}  [{late}]  {chattering:.4f} V", flush=True
+            )
 
 
 if __name__ == "__main__":
