@@ -5,11 +5,16 @@ Runs a controller core with the plant core in the plain Jacobi loop (one step of
 the compensation of ``controller_fmu/delay.py`` driven by one of the predictors below, and prints
 M_e [deg] per case and the largest chattering index. ``none`` is the uncompensated Jacobi loop,
 ``gs`` the Gauss-Seidel loop; ``core`` is what the FMUs do (the core's own predictor, or no
-compensation for a core without one). The others are the alternatives measured and not adopted.
+compensation for a core without one). The others are the alternatives measured and not adopted:
+``held-u`` is ``core`` with the core's observers and networks advanced on the command the plant
+really held over the last interval (not the core's own latest), ``held-u-only`` that alone
+without prediction, ``preview`` (ESO-BC) its law (59) with the reference at t + h on the samples
+at t.
 
     .venv/bin/python scripts/delay_study.py eso_bc taylor eso-model eso-state eso-held-u eso-law
     .venv/bin/python scripts/delay_study.py pid taylor extrapolate
-    .venv/bin/python scripts/delay_study.py arc core taylor
+    .venv/bin/python scripts/delay_study.py arc core taylor held-u held-u-only
+    .venv/bin/python scripts/delay_study.py eso_bc held-u-only preview
 """
 
 from __future__ import annotations
@@ -95,8 +100,17 @@ class Compensated:
 
     def step(self, t: float, theta: float, p_L: float) -> float:
         core = self.core
-        core.step(t, theta, p_L)
-        if self.variant == "eso-held-u":  # the ESO advances with the u the plant really holds
+        u_now = core.step(t, theta, p_L)
+        if self.variant == "preview":  # the law with the reference one step ahead
+            diag = (core.theta_ref, core.e1)
+            x3 = p_L * core.params["D_m"] / core.params["J"]
+            core.u = u = core.control(t + H, theta, x3)
+            core.theta_ref, core.e1 = diag
+            return u
+        if self.variant == "held-u-only":  # no prediction: the observers get the held u
+            core.u, self.u_held = self.u_held, u_now
+            return u_now
+        if self.variant in ("eso-held-u", "held-u"):  # advance with the u the plant really holds
             core.u = self.u_held
         ahead = copy.deepcopy(core)
         if self.variant == "eso-law":  # the law at t + h on the ESO propagated by its model
@@ -104,6 +118,9 @@ class Compensated:
             ahead.x2_hat = core.x2_hat + H * acc
             ahead.x1_hat = core.x1_hat + H * core.x2_hat
             u = ahead.control(t + H, ahead.x1_hat, x3 + H * x3_rate)
+        elif self.variant == "held-u":  # the core's own predictor
+            u = ahead.step(t + H, *core.predict_measurements(H, self.u_held))
+
         else:
             predict = PREDICTORS.get(self.variant, eso_model)
             u = ahead.step(t + H, *predict(core, theta, p_L, self.u_held))
@@ -127,16 +144,17 @@ class FmuCompensation:
         return self.ahead.diagnostics()
 
 
-def run_case(job: tuple[str, str, str, float, float, float]) -> dict[str, float]:
+def run_case(job: tuple[str, str, str, float, float, float, float, int]) -> dict[str, float]:
     """One run's metrics; ``max_after`` is M_e over t >= ``after`` (past the start)."""
-    name, variant, scenario, c_f, stop, after = job
+    name, variant, scenario, c_f, stop, after, theta_noise, seed = job
     core = CORES[name](**SCENARIOS[scenario])
     order = "gs" if variant == "gs" else "jacobi"
     if variant == "core":
         core = FmuCompensation(core)
     elif variant not in ("gs", "none"):
         core = Compensated(core, variant)
-    record = run_closed_loop(EhssPlant(c_f=c_f), core, stop, H, order=order)
+    plant = EhssPlant(c_f=c_f, theta_noise=theta_noise, noise_seed=seed)
+    record = run_closed_loop(plant, core, stop, H, order=order)
     metrics = tracking_metrics(record["e1"], record["u"])
     late = record["time"] >= after
     metrics["max_after"] = float(np.degrees(np.max(np.abs(record["e1"][late]))))
@@ -147,26 +165,69 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("controller", choices=sorted(CORES))
     variants = ["gs", "none", "core", *PREDICTORS, "eso-held-u", "eso-law"]
+    variants += ["held-u", "held-u-only", "preview"]
     parser.add_argument("variants", nargs="+", choices=variants)
     parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
     parser.add_argument(
         "--after", type=float, default=0.5, help="also M_e over t >= AFTER [s] (default 0.5)"
     )
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        default=0,
+        help="run each case with noise seeds 0..N-1 and print the median M_e and its range "
+        "(how much M_e moves under a perturbation too small to matter; default: one run, no noise)",
+    )
+    parser.add_argument(
+        "--theta-noise", type=float, default=1e-8, help="theta noise with --seeds [rad] (1e-8)"
+    )
     args = parser.parse_args(argv)
     cases = [(s, c_f) for s in ("slow", "fast") for c_f in (0.0, 100.0)]
+    if args.seeds > 0:
+        _print_spread(args, cases)
+        return
     print(
         f"M_e [deg] slow c_f=0 / slow 100 / fast 0 / fast 100, the same over t >= {args.after:g} s,"
         " largest chattering [V]"
     )
     with ProcessPoolExecutor(2) as pool:
         for variant in args.variants:
-            jobs = [(args.controller, variant, s, c_f, args.stop, args.after) for s, c_f in cases]
+            jobs = [
+                (args.controller, variant, s, c_f, args.stop, args.after, 0.0, 0)
+                for s, c_f in cases
+            ]
             metrics = list(pool.map(run_case, jobs))
             m_e = " / ".join(f"{m['max_deg']:.4f}" for m in metrics)
             late = " / ".join(f"{m['max_after']:.4f}" for m in metrics)
             chattering = max(m["chattering_v"] for m in metrics)
             print(
                 f"{args.controller} {variant:12s} {m_e}  [{late}]  {chattering:.4f} V", flush=True
+            )
+
+
+def _print_spread(args: argparse.Namespace, cases: list[tuple[str, float]]) -> None:
+    """Median M_e per case over the seeds, with its range, and the largest chattering."""
+    print(
+        f"M_e [deg] median (min-max) over {args.seeds} seeds of {args.theta_noise:g} rad theta "
+        "noise: slow c_f=0 / slow 100 / fast 0 / fast 100, largest chattering [V]"
+    )
+    with ProcessPoolExecutor(2) as pool:
+        for variant in args.variants:
+            cells = []
+            chattering = 0.0
+            for scenario, c_f in cases:
+                jobs = [
+                    (args.controller, variant, scenario, c_f, args.stop, args.after)
+                    + (args.theta_noise, seed)
+                    for seed in range(args.seeds)
+                ]
+                metrics = list(pool.map(run_case, jobs))
+                m_e = np.array([m["max_deg"] for m in metrics])
+                chattering = max(chattering, *(m["chattering_v"] for m in metrics))
+                cells.append(f"{np.median(m_e):.4f} ({m_e.min():.4f}-{m_e.max():.4f})")
+            print(
+                f"{args.controller} {variant:12s} {' / '.join(cells)}  {chattering:.4f} V",
+                flush=True,
             )
 
 
