@@ -114,6 +114,9 @@ class ArcController:
             else DisturbanceObserver(p["kappa2"])
         )
         self._stick_band = p["dob_stick_band"]
+        # RBF-SMC (use_dob = 0) with delay compensation: the observers (37) run beside the law,
+        # which never reads them, so that predict_measurements has d1 and d2 (enable_prediction)
+        self.observe_for_prediction = self.use_dob
         self.reset()
 
     def reset(self) -> None:
@@ -128,6 +131,7 @@ class ArcController:
         self.u = 0.0  # the output held over the last interval (used by O and (37))
         self.u_unsat = 0.0
         self._sample = (0.0, 0.0)  # the latest (theta, p_L)
+        self._observed = (0.0, 0.0)  # the observers' d1_hat, d2_hat at the latest sample
         self.diag: dict[str, float] = dict.fromkeys(self.diagnostic_names(), 0.0)
         self.theta_c = self.params["f1_coulomb0"]
 
@@ -225,13 +229,16 @@ class ArcController:
         g2_hat = max(g2_nom + self.net_g2.output(ho), self._g2_min)
         G1_hat = self.net_G1.output(ho) if self.use_dob else 0.0
         G2_hat = self.net_G2.output(ho)
-        if self.use_dob:
+        if self.observe_for_prediction:
             r1 = acc_dob - x3 - f1_hat
             if isinstance(self.dob1, Type2DisturbanceObserver):
-                d1_hat = self.dob1.update(r1, dt, abs(omega_est) < self._stick_band)
+                d1_obs = self.dob1.update(r1, dt, abs(omega_est) < self._stick_band)
             else:
-                d1_hat = self.dob1.update(r1, dt)
-            d2_hat = self.dob2.update(x3_rate_dob - f2_hat - g2_hat * u_prev - G1_hat, dt)
+                d1_obs = self.dob1.update(r1, dt)
+            d2_obs = self.dob2.update(x3_rate_dob - f2_hat - g2_hat * u_prev - G1_hat, dt)
+            self._observed = (d1_obs, d2_obs)
+        if self.use_dob:
+            d1_hat, d2_hat = self._observed
             d1_rate = self.dob1.rate
         else:
             d1_hat = d2_hat = d1_rate = 0.0
@@ -302,22 +309,27 @@ class ArcController:
         d["u_unsat"] = u
         return self.u
 
+    def enable_prediction(self) -> None:
+        """Make ``predict_measurements`` available from the next step on: the RBF-SMC's
+        observers (37) start to run beside its law, which still does not read them."""
+        self.observe_for_prediction = True
+
     def predict_measurements(self, h: float, u_held: float) -> tuple[float, float]:
         """theta and p_L at t + h from this step's estimates, with u_held over [t, t + h].
 
         Taylor to third order in the controller's own model: theta'' = x3 + f1_hat + d1_hat (11),
-        x3' = f2_hat + g2_hat u + G1_hat + d2_hat, the model the d2 observer (37) closes on.
-        Without the observers (RBF-SMC) that model lacks d1 and d2 (1e6 rad/s3 in (61)), so the
-        differentiators' rates are used instead: theta'' from (27), x3' from (28).
+        x3' = f2_hat + g2_hat u + G1_hat + d2_hat, the model the d2 observer (37) closes on; d1_hat
+        and d2_hat are the observers' (for the RBF-SMC, run for this alone: ``enable_prediction``;
+        without them its model lacks d1 and d2, 1.5e3 rad/s2 and 1e6 rad/s3 in (61)).
         Used by the delay compensation (controller_fmu/delay.py).
         """
+        if not self.observe_for_prediction:
+            raise RuntimeError("predict_measurements needs enable_prediction() before the steps")
         theta, p_L = self._sample
         d = self.diag
-        if not self.use_dob:
-            theta_ahead = theta + h * d["omega_est"] + h * h / 2.0 * d["acc_est"]
-            return theta_ahead, p_L + h * d["x3_rate_est"] / self._x3_per_pa
-        acc = self._x3_per_pa * p_L + d["f1_hat"] + d["d1_hat"]
-        x3_rate = d["f2_hat"] + d["g2_hat"] * u_held + d["G1_hat"] + d["d2_hat"]
+        d1_hat, d2_hat = self._observed
+        acc = self._x3_per_pa * p_L + d["f1_hat"] + d1_hat
+        x3_rate = d["f2_hat"] + d["g2_hat"] * u_held + d["G1_hat"] + d2_hat
         theta_ahead = theta + h * d["omega_est"] + h * h / 2.0 * acc + h**3 / 6.0 * x3_rate
         return theta_ahead, p_L + h * x3_rate / self._x3_per_pa
 

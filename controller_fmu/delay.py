@@ -9,8 +9,9 @@ output: the plant holds it over [t_k+1, t_k+2], the interval it was computed for
 
 The prediction is the core's own (``predict_measurements(h, u_held)``), made with the command
 the plant really holds over [t_k, t_k+1]: the one this wrapper output at the previous step. The
-ARC predicts from its model estimates, the RBF-SMC from its differentiators
-(``ArcController.predict_measurements``, with ``copy_for_prediction`` for the look-ahead copy). A
+ARC and the RBF-SMC predict from their model estimates and disturbance observers (the RBF-SMC
+runs its observers for this alone: ``ArcController.enable_prediction``, ``predict_measurements``,
+and ``copy_for_prediction`` for the look-ahead copy). A
 core without those methods is not compensated: its command for t_k is output as without
 compensation. That is the ESO-BC and the PID, for which every predictor measured made the Jacobi
 loop worse than no prediction (docs/hosts.md, "Delay compensation").
@@ -32,6 +33,8 @@ class OneStepAhead:
     def __init__(self, core: Any) -> None:
         self.core = core
         self.predicts = hasattr(core, "predict_measurements")
+        if self.predicts:
+            core.enable_prediction()
         self.u_held = 0.0  # the command output at the previous step: held over [t, t + h]
 
     def step(self, t: float, theta: float, p_L: float, h: float) -> float:

@@ -97,6 +97,8 @@ class Compensated:
 
     def __init__(self, core: Any, variant: str) -> None:
         self.core, self.variant, self.u_held = core, variant, 0.0
+        if variant == "held-u":
+            core.enable_prediction()
 
     def step(self, t: float, theta: float, p_L: float) -> float:
         core = self.core
@@ -181,8 +183,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--theta-noise", type=float, default=1e-8, help="theta noise with --seeds [rad] (1e-8)"
     )
+    parser.add_argument(
+        "--metrics", action="store_true", help="one line per case: M_e, mu_e, sigma_e, chattering"
+    )
     args = parser.parse_args(argv)
     cases = [(s, c_f) for s in ("slow", "fast") for c_f in (0.0, 100.0)]
+    if args.metrics:
+        _print_metrics(args, cases)
+        return
     if args.seeds > 0:
         _print_spread(args, cases)
         return
@@ -203,6 +211,24 @@ def main(argv: list[str] | None = None) -> None:
             print(
                 f"{args.controller} {variant:12s} {m_e}  [{late}]  {chattering:.4f} V", flush=True
             )
+
+
+def _print_metrics(args: argparse.Namespace, cases: list[tuple[str, float]]) -> None:
+    """M_e, mu_e, sigma_e [deg] and the chattering index [V] of every case."""
+    with ProcessPoolExecutor(2) as pool:
+        for variant in args.variants:
+            jobs = [
+                (args.controller, variant, s, c_f, args.stop, args.after, 0.0, 0)
+                for s, c_f in cases
+            ]
+            for (scenario, c_f), m in zip(cases, pool.map(run_case, jobs), strict=True):
+                print(
+                    f"{args.controller} {variant:12s} {scenario} c_f={c_f:g}:"
+                    f" M_e {m['max_deg']:.4f} mu_e {m['mean_deg']:.4f}"
+                    f" sigma_e {m['std_deg']:.4f} deg,"
+                    f" chattering {m['chattering_v']:.4f} V",
+                    flush=True,
+                )
 
 
 def _print_spread(args: argparse.Namespace, cases: list[tuple[str, float]]) -> None:

@@ -52,6 +52,36 @@ def test_compensation_brings_the_arc_jacobi_error_back_to_its_gauss_seidel_level
     assert compensated["chattering_v"] < 2.0 * gs["chattering_v"]
 
 
+def test_compensation_removes_the_rbf_smc_jacobi_chattering(packages: Path) -> None:
+    gs = run(packages, "rbf_smc", "gs", None)
+    jacobi = run(packages, "rbf_smc", "jacobi", None)
+    compensated = run(packages, "rbf_smc", "jacobi", 1)
+    # its high-gain switching law has no margin for the delay: volts of chattering without
+    assert jacobi["chattering_v"] > 10.0 * gs["chattering_v"]
+    # predicted with its observers (run for the prediction alone): 1.1x (docs/hosts.md)
+    assert compensated["chattering_v"] < 2.0 * gs["chattering_v"]
+    for name in ("max_deg", "mean_deg", "std_deg"):
+        assert abs(compensated[name] / gs[name] - 1.0) < 0.05
+
+
+def test_the_rbf_smc_law_does_not_read_the_observers_it_runs_for_prediction() -> None:
+    from controller_fmu.arc import RbfSmcController
+    from controller_fmu.trajectories import SLOW
+
+    h = 1e-3
+    core, twin = RbfSmcController(**SLOW), RbfSmcController(**SLOW)
+    core.enable_prediction()
+    with pytest.raises(RuntimeError, match="enable_prediction"):
+        twin.predict_measurements(h, 0.0)
+    for k in range(300):
+        t = k * h
+        theta, p_L = 0.01 * (1.0 - np.cos(3.0 * t)), 2e5 * np.sin(5.0 * t)
+        assert core.step(t, theta, p_L) == twin.step(t, theta, p_L)
+    assert core.diagnostics() == twin.diagnostics()
+    assert core.dob1.d_hat != 0.0 and core.dob2.d_hat != 0.0  # they did run
+    assert twin.dob1.d_hat == 0.0 and twin.dob2.d_hat == 0.0
+
+
 @pytest.mark.parametrize("loop", ["eso_bc", "pid"])
 def test_controllers_without_a_predictor_are_left_uncompensated(packages: Path, loop: str) -> None:
     assert run(packages, loop, "jacobi", 1) == run(packages, loop, "jacobi", 0)
