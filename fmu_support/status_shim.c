@@ -53,6 +53,30 @@ EXPORT void ehss_report_status(int status) {
     if (current_status != NULL && status > *current_status) *current_status = status;
 }
 
+/* pythonfmu's binary (0.7) releases its global Python state twice at process exit: first the C++
+ * static destructor of its shared_ptr, run by exit()'s handlers, then its destructor function
+ * finalizePythonInterpreter, run later by the loader, which reads the pointer the first left
+ * behind and decrements a reference count in the memory it freed (valgrind: "Invalid read ... in
+ * finalizePythonInterpreter ... inside a block of size 128 free'd"). When that memory sits in one
+ * of malloc's bins the write corrupts its list, and the process aborts with "corrupted
+ * double-linked list" (exit status 134) after a successful run, now and then. Unloading cannot
+ * reorder the two: the library has STB_GNU_UNIQUE symbols, so dlclose never unloads it. So the
+ * shim calls finalizePythonInterpreter itself, from an atexit handler registered right after
+ * loading the library: exit() runs it before that static destructor (handlers run last
+ * registered first), and it also runs when the host unloads this shim. It empties the
+ * shared_ptr, after which both the static destructor and the loader's second call find nothing
+ * to release; an instance still alive keeps its own reference. */
+typedef void FinalizeFn(void);
+
+static void release_real(void) {
+    void *lib = real_lib;
+    real_lib = NULL;
+    if (lib == NULL) return;
+    FinalizeFn *finalize = (FinalizeFn *)dlsym(lib, "finalizePythonInterpreter");
+    if (finalize != NULL) finalize();
+    dlclose(lib);
+}
+
 static void *load_real(void) {
     if (real_lib != NULL) return real_lib;
     Dl_info info;
@@ -63,6 +87,7 @@ static void *load_real(void) {
     memcpy(path, info.dli_fname, n - 3); /* strip ".so" */
     strcpy(path + n - 3, "_pythonfmu.so");
     real_lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (real_lib != NULL) atexit(release_real);
     return real_lib;
 }
 
