@@ -9,7 +9,8 @@ compensation for a core without one). The others are the alternatives measured a
 ``held-u`` is ``core`` with the core's observers and networks advanced on the command the plant
 really held over the last interval (not the core's own latest), ``held-u-only`` that alone
 without prediction, ``preview`` (ESO-BC) its law (59) with the reference at t + h on the samples
-at t.
+at t, ``full-jerk`` (ARC) ``core`` with the third derivative of theta taken as the whole rate of
+the model's acceleration, x3' + f1_hat' + d1_hat'.
 
     .venv/bin/python scripts/delay_study.py eso_bc taylor eso-model eso-state eso-held-u eso-law
     .venv/bin/python scripts/delay_study.py pid taylor extrapolate
@@ -97,7 +98,7 @@ class Compensated:
 
     def __init__(self, core: Any, variant: str) -> None:
         self.core, self.variant, self.u_held = core, variant, 0.0
-        if variant == "held-u":
+        if variant in ("held-u", "full-jerk"):
             core.enable_prediction()
 
     def step(self, t: float, theta: float, p_L: float) -> float:
@@ -122,6 +123,11 @@ class Compensated:
             u = ahead.control(t + H, ahead.x1_hat, x3 + H * x3_rate)
         elif self.variant == "held-u":  # the core's own predictor
             u = ahead.step(t + H, *core.predict_measurements(H, self.u_held))
+        elif self.variant == "full-jerk":  # theta''' = d/dt (x3 + f1_hat + d1_hat), not x3' alone
+            theta_ahead, p_ahead = core.predict_measurements(H, self.u_held)
+            d = core.diagnostics()
+            theta_ahead += H**3 / 6.0 * (d["df1_hat"] + core.dob1.rate)
+            u = ahead.step(t + H, theta_ahead, p_ahead)
 
         else:
             predict = PREDICTORS.get(self.variant, eso_model)
@@ -167,7 +173,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("controller", choices=sorted(CORES))
     variants = ["gs", "none", "core", *PREDICTORS, "eso-held-u", "eso-law"]
-    variants += ["held-u", "held-u-only", "preview"]
+    variants += ["held-u", "held-u-only", "preview", "full-jerk"]
     parser.add_argument("variants", nargs="+", choices=variants)
     parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
     parser.add_argument(
