@@ -58,7 +58,8 @@ def test_compensation_removes_the_rbf_smc_jacobi_chattering(packages: Path) -> N
     compensated = run(packages, "rbf_smc", "jacobi", 1)
     # its high-gain switching law has no margin for the delay: volts of chattering without
     assert jacobi["chattering_v"] > 10.0 * gs["chattering_v"]
-    # predicted with its observers (run for the prediction alone): 1.1x (docs/hosts.md)
+    # predicted with its observers (run for the prediction alone): 1.10x here (0-4 s), 1.3-1.9x
+    # over 10 s on both plants (docs/hosts.md)
     assert compensated["chattering_v"] < 2.0 * gs["chattering_v"]
     for name in ("max_deg", "mean_deg", "std_deg"):
         assert abs(compensated[name] / gs[name] - 1.0) < 0.05
