@@ -10,7 +10,8 @@ compensation for a core without one). The others are the alternatives measured a
 really held over the last interval (not the core's own latest), ``held-u-only`` that alone
 without prediction, ``preview`` (ESO-BC) its law (59) with the reference at t + h on the samples
 at t, ``full-jerk`` (ARC) ``core`` with the third derivative of theta taken as the whole rate of
-the model's acceleration, x3' + f1_hat' + d1_hat'.
+the model's acceleration, x3' + f1_hat' + d1_hat', ``p-second`` ``core`` with a second-order p_L
+term, the oil spring p_L'' = -(4 beta_e D_m / V_t) theta''.
 
     .venv/bin/python scripts/delay_study.py eso_bc taylor eso-model eso-state eso-held-u eso-law
     .venv/bin/python scripts/delay_study.py pid taylor extrapolate
@@ -98,7 +99,7 @@ class Compensated:
 
     def __init__(self, core: Any, variant: str) -> None:
         self.core, self.variant, self.u_held = core, variant, 0.0
-        if variant in ("held-u", "full-jerk"):
+        if variant in ("held-u", "full-jerk", "p-second"):
             core.enable_prediction()
 
     def step(self, t: float, theta: float, p_L: float) -> float:
@@ -123,6 +124,12 @@ class Compensated:
             u = ahead.control(t + H, ahead.x1_hat, x3 + H * x3_rate)
         elif self.variant == "held-u":  # the core's own predictor
             u = ahead.step(t + H, *core.predict_measurements(H, self.u_held))
+        elif self.variant == "p-second":  # p_L'' = -(4 beta_e D_m / V_t) theta'' (the oil spring)
+            theta_ahead, p_ahead = core.predict_measurements(H, self.u_held)
+            q = core.params
+            acc = p_L * q["D_m"] / q["J"] + core.diag["f1_hat"] + core._observed[0]
+            stiffness = 4.0 * q["beta_e_nom"] * q["D_m"] / q["V_t_nom"]
+            u = ahead.step(t + H, theta_ahead, p_ahead - 0.5 * H * H * stiffness * acc)
         elif self.variant == "full-jerk":  # theta''' = d/dt (x3 + f1_hat + d1_hat), not x3' alone
             theta_ahead, p_ahead = core.predict_measurements(H, self.u_held)
             d = core.diagnostics()
@@ -173,7 +180,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("controller", choices=sorted(CORES))
     variants = ["gs", "none", "core", *PREDICTORS, "eso-held-u", "eso-law"]
-    variants += ["held-u", "held-u-only", "preview", "full-jerk"]
+    variants += ["held-u", "held-u-only", "preview", "full-jerk", "p-second"]
     parser.add_argument("variants", nargs="+", choices=variants)
     parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
     parser.add_argument(
