@@ -36,6 +36,7 @@ from controller_fmu.pid import PidController
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
+from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
 
 H = 1e-3
@@ -146,6 +147,39 @@ class Compensated:
         return self.core.diagnostics()
 
 
+class Oracle:
+    """The compensation with the plant's own next sample as the prediction (a copy of the plant
+    stepped with the held command), plus Gaussian errors of the given sizes: how accurate a
+    predictor must be for a controller. ``oracle`` advances the core on the command the plant
+    really held, ``oracle-own-u`` on its own latest, as ``core`` does. With no error either is
+    the Gauss-Seidel run but for the first interval, over which a Jacobi host holds u = 0."""
+
+    def __init__(
+        self, core: Any, plant: EhssPlant, variant: str, error: tuple[float, float], seed: int
+    ) -> None:
+        self.core, self.plant, self.u_held = core, plant, 0.0
+        self.held_u = variant == "oracle"
+        self.error = error
+        self.rng = np.random.default_rng(seed)
+
+    def step(self, t: float, theta: float, p_L: float) -> float:
+        core = self.core
+        core.step(t, theta, p_L)
+        if self.held_u:
+            core.u = self.u_held
+        plant = copy.deepcopy(self.plant)
+        t0, h = snapped_interval(t, H)
+        plant.step(t0, h, self.u_held)
+        theta_next, p_next = plant.measurement(t0 + h)
+        theta_next += self.error[0] * self.rng.standard_normal()
+        p_next += self.error[1] * self.rng.standard_normal()
+        self.u_held = copy.deepcopy(core).step(t + H, theta_next, p_next)
+        return self.u_held
+
+    def diagnostics(self) -> dict[str, float]:
+        return self.core.diagnostics()
+
+
 class FmuCompensation:
     """What the FMUs run with delay_compensation = 1 (controller_fmu/delay.py)."""
 
@@ -159,16 +193,21 @@ class FmuCompensation:
         return self.ahead.diagnostics()
 
 
-def run_case(job: tuple[str, str, str, float, float, float, float, int]) -> dict[str, float]:
+Job = tuple[str, str, str, float, float, float, float, int, tuple[float, float]]
+
+
+def run_case(job: Job) -> dict[str, float]:
     """One run's metrics; ``max_after`` is M_e over t >= ``after`` (past the start)."""
-    name, variant, scenario, c_f, stop, after, theta_noise, seed = job
+    name, variant, scenario, c_f, stop, after, theta_noise, seed, oracle_error = job
     core = CORES[name](**SCENARIOS[scenario])
+    plant = EhssPlant(c_f=c_f, theta_noise=theta_noise, noise_seed=seed)
     order = "gs" if variant == "gs" else "jacobi"
     if variant == "core":
         core = FmuCompensation(core)
+    elif variant.startswith("oracle"):
+        core = Oracle(core, plant, variant, oracle_error, seed)
     elif variant not in ("gs", "none"):
         core = Compensated(core, variant)
-    plant = EhssPlant(c_f=c_f, theta_noise=theta_noise, noise_seed=seed)
     record = run_closed_loop(plant, core, stop, H, order=order)
     metrics = tracking_metrics(record["e1"], record["u"])
     late = record["time"] >= after
@@ -181,6 +220,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("controller", choices=sorted(CORES))
     variants = ["gs", "none", "core", *PREDICTORS, "eso-held-u", "eso-law"]
     variants += ["held-u", "held-u-only", "preview", "full-jerk", "p-second"]
+    variants += ["oracle", "oracle-own-u"]
     parser.add_argument("variants", nargs="+", choices=variants)
     parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
     parser.add_argument(
@@ -197,9 +237,18 @@ def main(argv: list[str] | None = None) -> None:
         "--theta-noise", type=float, default=1e-8, help="theta noise with --seeds [rad] (1e-8)"
     )
     parser.add_argument(
+        "--oracle-error",
+        nargs=2,
+        type=float,
+        default=(0.0, 0.0),
+        metavar=("THETA", "P_L"),
+        help="std. dev. of the Gaussian errors added to the oracle's prediction [rad, Pa]",
+    )
+    parser.add_argument(
         "--metrics", action="store_true", help="one line per case: M_e, mu_e, sigma_e, chattering"
     )
     args = parser.parse_args(argv)
+    error = tuple(args.oracle_error)
     cases = [(s, c_f) for s in ("slow", "fast") for c_f in (0.0, 100.0)]
     if args.metrics:
         _print_metrics(args, cases)
@@ -214,7 +263,7 @@ def main(argv: list[str] | None = None) -> None:
     with ProcessPoolExecutor(2) as pool:
         for variant in args.variants:
             jobs = [
-                (args.controller, variant, s, c_f, args.stop, args.after, 0.0, 0)
+                (args.controller, variant, s, c_f, args.stop, args.after, 0.0, 0, error)
                 for s, c_f in cases
             ]
             metrics = list(pool.map(run_case, jobs))
@@ -228,10 +277,11 @@ def main(argv: list[str] | None = None) -> None:
 
 def _print_metrics(args: argparse.Namespace, cases: list[tuple[str, float]]) -> None:
     """M_e, mu_e, sigma_e [deg] and the chattering index [V] of every case."""
+    error = tuple(args.oracle_error)
     with ProcessPoolExecutor(2) as pool:
         for variant in args.variants:
             jobs = [
-                (args.controller, variant, s, c_f, args.stop, args.after, 0.0, 0)
+                (args.controller, variant, s, c_f, args.stop, args.after, 0.0, 0, error)
                 for s, c_f in cases
             ]
             for (scenario, c_f), m in zip(cases, pool.map(run_case, jobs), strict=True):
@@ -246,6 +296,7 @@ def _print_metrics(args: argparse.Namespace, cases: list[tuple[str, float]]) -> 
 
 def _print_spread(args: argparse.Namespace, cases: list[tuple[str, float]]) -> None:
     """Median M_e per case over the seeds, with its range, and the largest chattering."""
+    error = tuple(args.oracle_error)
     print(
         f"M_e [deg] median (min-max) over {args.seeds} seeds of {args.theta_noise:g} rad theta "
         "noise: slow c_f=0 / slow 100 / fast 0 / fast 100, largest chattering [V]"
@@ -257,7 +308,7 @@ def _print_spread(args: argparse.Namespace, cases: list[tuple[str, float]]) -> N
             for scenario, c_f in cases:
                 jobs = [
                     (args.controller, variant, scenario, c_f, args.stop, args.after)
-                    + (args.theta_noise, seed)
+                    + (args.theta_noise, seed, error)
                     for seed in range(args.seeds)
                 ]
                 metrics = list(pool.map(run_case, jobs))
