@@ -4,48 +4,162 @@ In a Jacobi master every FMU steps from the same values, so the command a contro
 from the samples at t_k reaches the plant one step later, over [t_k+1, t_k+2]. With
 compensation on, the controller first takes the real samples at t_k (its estimators, observers
 and networks advance exactly as without compensation), then a copy of it is advanced to t_k+1
-on the measurements its core predicts for t_k+1, and the copy's command, the one for t_k+1, is
-output: the plant holds it over [t_k+1, t_k+2], the interval it was computed for.
+on measurements predicted for t_k+1, and the copy's command, the one for t_k+1, is output: the
+plant holds it over [t_k+1, t_k+2], the interval it was computed for. With the plant's own next
+sample as the prediction this is the Gauss-Seidel run (docs/hosts.md, the oracle), so all that
+remains is how well the next sample is predicted. Two predictors, both made with the command the
+plant really holds over [t_k, t_k+1] (the one output at the previous step):
 
-The prediction is the core's own (``predict_measurements(h, u_held)``), made with the command
-the plant really holds over [t_k, t_k+1]: the one this wrapper output at the previous step. The
-ARC and the RBF-SMC predict from their model estimates and disturbance observers (the RBF-SMC
-runs its observers for this alone: ``ArcController.enable_prediction``, ``predict_measurements``,
-and ``copy_for_prediction`` for the look-ahead copy). A
-core without those methods is not compensated: its command for t_k is output as without
-compensation. That is the ESO-BC and the PID, for which every predictor measured made the Jacobi
-loop worse than no prediction (docs/hosts.md, "Delay compensation").
+- ``"arx"`` (``delay_compensation = 1``, any controller): ``ArxPredictor``, a one-step model of
+  the loop's samples identified online by recursive least squares;
+- ``"model"`` (``delay_compensation = 2``, ARC and RBF-SMC): the core's own model,
+  ``predict_measurements`` (the RBF-SMC runs its observers for it: ``enable_prediction``).
 
 The copy is discarded, so predictions never feed back into the estimators (feeding them the
 predicted samples instead puts each estimator's own output into its input and makes it
 chatter). Diagnostics are the real core's, at t_k. Cost: one copy and one extra step of the core
-per step.
+per step, and for ``"arx"`` one least-squares update.
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Any
+
+import numpy as np
+
+# Typical sizes of a step's theta change, of p_L and of u: they scale the regressor so that the
+# least squares is well conditioned (the estimate does not depend on them otherwise).
+_THETA_STEP = 1e-3  # rad
+_PRESSURE = 1e7  # Pa
+_COMMAND = 10.0  # V
+
+
+class ArxPredictor:
+    """theta and p_L one sample ahead from a linear one-step model of the loop, learned online.
+
+    The model (an ARX model of the sampled plant, Ljung, System Identification, 2nd ed. 1999,
+    sec. 4.2): the next increments of theta and p_L are linear in
+
+        phi_k = [dtheta_k, dtheta_k-1, p_L,k, p_L,k-1, u over [t_k, t_k+1], u over [t_k-1, t_k], 1],
+
+    with dtheta_k = theta_k - theta_k-1 (two increments carry the velocity and acceleration, the
+    pressure and the held commands the hydraulics; the constant absorbs the slow disturbances).
+    The weights are estimated by recursive least squares with exponential forgetting (Astrom &
+    Wittenmark, Adaptive Control, 2nd ed. 1995, sec. 2.2): forgetting factor ``forgetting``, a
+    memory of about 1 / (1 - forgetting) steps. The covariance's trace is held at or below its
+    initial value so that it cannot grow without bound while the loop is not excited (a load at
+    rest for minutes). Until ``WARM_UP`` samples have been learned the prediction is the current
+    sample. A change of the step size starts the learning again (the model is per step size).
+    """
+
+    N_REGRESSORS = 7
+    WARM_UP = 20  # about three times the number of weights
+    P0 = 1e4  # initial covariance (times the identity): no prior knowledge of the weights
+
+    def __init__(self, forgetting: float) -> None:
+        self.forgetting = float(forgetting)
+        self._trace_max = self.P0 * self.N_REGRESSORS
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything learned."""
+        self.weights = np.zeros((self.N_REGRESSORS, 2))
+        self.covariance = np.eye(self.N_REGRESSORS) * self.P0
+        self.learned = 0
+        self.h = 0.0
+        self.previous: tuple[float, float] | None = None  # theta, p_L at the previous sample
+        self.dtheta = 0.0  # theta_k - theta_k-1 of the previous sample
+        self.phi: np.ndarray | None = None  # the previous sample's regressor
+
+    def predict(
+        self, theta: float, p_L: float, u_held: float, u_before: float, h: float
+    ) -> tuple[float, float]:
+        """Learn from the sample (theta, p_L) at t_k, then predict the one at t_k + h, with
+        ``u_held`` over [t_k, t_k + h] and ``u_before`` over [t_k - h, t_k]."""
+        if abs(h - self.h) > 1e-9 * h:  # a new step size (not the last bit of a snapped one)
+            self.reset()
+            self.h = h
+        if self.previous is None:
+            self.previous = (theta, p_L)
+            return theta, p_L
+        theta_prev, p_prev = self.previous
+        dtheta = theta - theta_prev
+        if self.phi is not None:
+            self._learn(self.phi, dtheta / _THETA_STEP, (p_L - p_prev) / _PRESSURE)
+        self.phi = np.array(
+            [
+                dtheta / _THETA_STEP,
+                self.dtheta / _THETA_STEP,
+                p_L / _PRESSURE,
+                p_prev / _PRESSURE,
+                u_held / _COMMAND,
+                u_before / _COMMAND,
+                1.0,
+            ]
+        )
+        self.dtheta = dtheta
+        self.previous = (theta, p_L)
+        if self.learned < self.WARM_UP:
+            return theta, p_L
+        d_theta, d_p = self.phi @ self.weights
+        return theta + d_theta * _THETA_STEP, p_L + d_p * _PRESSURE
+
+    def _learn(self, phi: np.ndarray, d_theta: float, d_p: float) -> None:
+        """One recursive least-squares update with forgetting (both outputs share phi)."""
+        P = self.covariance
+        P_phi = P @ phi
+        gain = P_phi / (self.forgetting + phi @ P_phi)
+        self.weights += np.outer(gain, np.array([d_theta, d_p]) - phi @ self.weights)
+        P = (P - np.outer(gain, P_phi)) / self.forgetting
+        P = 0.5 * (P + P.T)  # symmetric against rounding
+        trace = float(np.trace(P))
+        if trace > self._trace_max:
+            P *= self._trace_max / trace
+        self.covariance = P
+        self.learned += 1
 
 
 class OneStepAhead:
     """A controller core driven with measurements predicted one communication step ahead."""
 
-    def __init__(self, core: Any) -> None:
+    PREDICTORS = ("arx", "model")
+
+    def __init__(self, core: Any, predictor: str = "arx", forgetting: float = 0.999) -> None:
+        if predictor not in self.PREDICTORS:
+            raise ValueError(f"predictor must be one of {self.PREDICTORS}, not {predictor!r}")
         self.core = core
-        self.predicts = hasattr(core, "predict_measurements")
-        if self.predicts:
+        self.arx: ArxPredictor | None = None
+        if predictor == "model":
+            if not hasattr(core, "predict_measurements"):
+                raise ValueError(
+                    f"{type(core).__name__} has no model of its own to predict with "
+                    "(delay_compensation = 2 is for the ARC and the RBF-SMC; use 1)"
+                )
             core.enable_prediction()
+        else:
+            self.arx = ArxPredictor(forgetting)
         self.u_held = 0.0  # the command output at the previous step: held over [t, t + h]
+        self.u_before = 0.0  # the one before: held over [t - h, t]
 
     def step(self, t: float, theta: float, p_L: float, h: float) -> float:
         """The command for [t + h, t + 2h] from the samples at t."""
         core = self.core
-        u = core.step(t, theta, p_L)
-        if self.predicts:
+        core.step(t, theta, p_L)
+        if self.arx is None:
             theta_ahead, p_ahead = core.predict_measurements(h, self.u_held)
-            u = core.copy_for_prediction().step(t + h, theta_ahead, p_ahead)
-        self.u_held = u
+        else:
+            theta_ahead, p_ahead = self.arx.predict(theta, p_L, self.u_held, self.u_before, h)
+        u = self._look_ahead_copy().step(t + h, theta_ahead, p_ahead)
+        self.u_before, self.u_held = self.u_held, u
         return u
+
+    def _look_ahead_copy(self) -> Any:
+        """A copy of the core to step once and discard (the ARC's shares its constant parts)."""
+        core = self.core
+        if hasattr(core, "copy_for_prediction"):
+            return core.copy_for_prediction()
+        return copy.deepcopy(core)
 
     def diagnostics(self) -> dict[str, float]:
         return self.core.diagnostics()

@@ -42,12 +42,24 @@ DELAY_COMPENSATION = Param(
     "-",
     "1",
     0,
-    "1: compensate one communication step of loop delay (Jacobi hosts such as libcosim and "
-    "ecos) by running the law one step ahead on the measurements the controller predicts "
-    "(ARC, RBF-SMC; no effect on ESO-BC and PID, docs/hosts.md); 0: off",
+    "compensate one communication step of loop delay (Jacobi hosts such as libcosim and ecos) "
+    "by running the law one step ahead on predicted measurements: 1 predicted by a one-step "
+    "model of the loop learned online (recursive least squares, any controller), 2 by the "
+    "controller's own model (ARC, RBF-SMC); 0: off (docs/hosts.md)",
     lower=0,
-    upper=1,
+    upper=2,
     integer=True,
+)
+DELAY_FORGETTING = Param(
+    "delay_forgetting",
+    "lambda",
+    "1",
+    0.999,
+    "forgetting factor of the least squares of delay_compensation = 1: a memory of about "
+    "1 / (1 - lambda) steps (at 0.995 the compensated ESO-BC and PID loops were measured "
+    "unstable)",
+    lower=0.998,
+    upper=1.0,
 )
 
 
@@ -63,12 +75,15 @@ class ControllerSlave(TableSlave):
         if cls.DIAGNOSTICS:
             cls.OUTPUTS = (CONTROL, *cls.DIAGNOSTICS)
         if cls.PARAMETERS and DELAY_COMPENSATION not in cls.PARAMETERS:
-            cls.PARAMETERS = (*cls.PARAMETERS, DELAY_COMPENSATION)
+            cls.PARAMETERS = (*cls.PARAMETERS, DELAY_COMPENSATION, DELAY_FORGETTING)
 
     def make_core(self, params: dict[str, float]) -> Any:
-        compensate = params.pop(DELAY_COMPENSATION.name, 0)
+        compensate = int(params.pop(DELAY_COMPENSATION.name, 0))
+        forgetting = params.pop(DELAY_FORGETTING.name, DELAY_FORGETTING.default)
         core = self.CORE(**params)
-        return OneStepAhead(core) if compensate else core
+        if not compensate:
+            return core
+        return OneStepAhead(core, ("arx", "model")[compensate - 1], forgetting)
 
     def advance(self, t: float, h: float) -> None:
         if isinstance(self.core, OneStepAhead):

@@ -4,18 +4,21 @@ Runs a controller core with the plant core in the plain Jacobi loop (one step of
 ``ehss.monolithic.run_closed_loop(order="jacobi")``) on both trajectories and both plants, with
 the compensation of ``controller_fmu/delay.py`` driven by one of the predictors below, and prints
 M_e [deg] per case and the largest chattering index. ``none`` is the uncompensated Jacobi loop,
-``gs`` the Gauss-Seidel loop; ``core`` is what the FMUs do (the core's own predictor, or no
-compensation for a core without one). The others are the alternatives measured and not adopted:
-``held-u`` is ``core`` with the core's observers and networks advanced on the command the plant
+``gs`` the Gauss-Seidel loop; ``arx`` and ``model`` are what the FMUs do with
+delay_compensation = 1 (the online least-squares predictor, ``--forgetting``) and 2 (the core's
+own model: ARC, RBF-SMC); ``oracle`` predicts with the plant's own next sample. The others are
+the alternatives measured and not adopted:
+``held-u`` is ``model`` with the core's observers and networks advanced on the command the plant
 really held over the last interval (not the core's own latest), ``held-u-only`` that alone
 without prediction, ``preview`` (ESO-BC) its law (59) with the reference at t + h on the samples
-at t, ``full-jerk`` (ARC) ``core`` with the third derivative of theta taken as the whole rate of
-the model's acceleration, x3' + f1_hat' + d1_hat', ``p-second`` ``core`` with a second-order p_L
+at t, ``full-jerk`` (ARC) ``model`` with the third derivative of theta taken as the whole rate of
+the model's acceleration, x3' + f1_hat' + d1_hat', ``p-second`` ``model`` with a second-order p_L
 term, the oil spring p_L'' = -(4 beta_e D_m / V_t) theta''.
 
     .venv/bin/python scripts/delay_study.py eso_bc taylor eso-model eso-state eso-held-u eso-law
     .venv/bin/python scripts/delay_study.py pid taylor extrapolate
-    .venv/bin/python scripts/delay_study.py arc core taylor held-u held-u-only
+    .venv/bin/python scripts/delay_study.py arc gs arx model --metrics
+    .venv/bin/python scripts/delay_study.py arc model taylor held-u held-u-only
     .venv/bin/python scripts/delay_study.py eso_bc held-u-only preview
 """
 
@@ -25,7 +28,7 @@ import argparse
 import copy
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -151,8 +154,9 @@ class Oracle:
     """The compensation with the plant's own next sample as the prediction (a copy of the plant
     stepped with the held command), plus Gaussian errors of the given sizes: how accurate a
     predictor must be for a controller. ``oracle`` advances the core on the command the plant
-    really held, ``oracle-own-u`` on its own latest, as ``core`` does. With no error either is
-    the Gauss-Seidel run but for the first interval, over which a Jacobi host holds u = 0."""
+    really held, ``oracle-own-u`` on its own latest, as ``model`` and ``arx`` do. With no error
+    either is the Gauss-Seidel run but for the first interval, over which a Jacobi host holds
+    u = 0."""
 
     def __init__(
         self, core: Any, plant: EhssPlant, variant: str, error: tuple[float, float], seed: int
@@ -181,10 +185,10 @@ class Oracle:
 
 
 class FmuCompensation:
-    """What the FMUs run with delay_compensation = 1 (controller_fmu/delay.py)."""
+    """What the FMUs run: ``arx`` is delay_compensation = 1, ``model`` 2 (controller_fmu/delay)."""
 
-    def __init__(self, core: Any) -> None:
-        self.ahead = OneStepAhead(core)
+    def __init__(self, core: Any, predictor: str, forgetting: float) -> None:
+        self.ahead = OneStepAhead(core, predictor, forgetting)
 
     def step(self, t: float, theta: float, p_L: float) -> float:
         return self.ahead.step(t, theta, p_L, H)
@@ -193,19 +197,31 @@ class FmuCompensation:
         return self.ahead.diagnostics()
 
 
-Job = tuple[str, str, str, float, float, float, float, int, tuple[float, float]]
+class Job(NamedTuple):
+    """One run: a controller, a variant, a case, and the study's settings."""
+
+    controller: str
+    variant: str
+    scenario: str
+    c_f: float
+    stop: float
+    after: float
+    theta_noise: float = 0.0
+    seed: int = 0
+    oracle_error: tuple[float, float] = (0.0, 0.0)
+    forgetting: float = 0.999
 
 
 def run_case(job: Job) -> dict[str, float]:
     """One run's metrics; ``max_after`` is M_e over t >= ``after`` (past the start)."""
-    name, variant, scenario, c_f, stop, after, theta_noise, seed, oracle_error = job
-    core = CORES[name](**SCENARIOS[scenario])
-    plant = EhssPlant(c_f=c_f, theta_noise=theta_noise, noise_seed=seed)
+    core = CORES[job.controller](**SCENARIOS[job.scenario])
+    plant = EhssPlant(c_f=job.c_f, theta_noise=job.theta_noise, noise_seed=job.seed)
+    variant, stop, after = job.variant, job.stop, job.after
     order = "gs" if variant == "gs" else "jacobi"
-    if variant == "core":
-        core = FmuCompensation(core)
+    if variant in OneStepAhead.PREDICTORS:
+        core = FmuCompensation(core, variant, job.forgetting)
     elif variant.startswith("oracle"):
-        core = Oracle(core, plant, variant, oracle_error, seed)
+        core = Oracle(core, plant, variant, job.oracle_error, job.seed)
     elif variant not in ("gs", "none"):
         core = Compensated(core, variant)
     record = run_closed_loop(plant, core, stop, H, order=order)
@@ -215,10 +231,33 @@ def run_case(job: Job) -> dict[str, float]:
     return metrics
 
 
+def _job(
+    args: argparse.Namespace,
+    variant: str,
+    scenario: str,
+    c_f: float,
+    theta_noise: float = 0.0,
+    seed: int = 0,
+) -> Job:
+    error = (float(args.oracle_error[0]), float(args.oracle_error[1]))
+    return Job(
+        args.controller,
+        variant,
+        scenario,
+        c_f,
+        args.stop,
+        args.after,
+        theta_noise,
+        seed,
+        error,
+        args.forgetting,
+    )
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("controller", choices=sorted(CORES))
-    variants = ["gs", "none", "core", *PREDICTORS, "eso-held-u", "eso-law"]
+    variants = ["gs", "none", *OneStepAhead.PREDICTORS, *PREDICTORS, "eso-held-u", "eso-law"]
     variants += ["held-u", "held-u-only", "preview", "full-jerk", "p-second"]
     variants += ["oracle", "oracle-own-u"]
     parser.add_argument("variants", nargs="+", choices=variants)
@@ -245,10 +284,12 @@ def main(argv: list[str] | None = None) -> None:
         help="std. dev. of the Gaussian errors added to the oracle's prediction [rad, Pa]",
     )
     parser.add_argument(
+        "--forgetting", type=float, default=0.999, help="forgetting factor of arx (0.999)"
+    )
+    parser.add_argument(
         "--metrics", action="store_true", help="one line per case: M_e, mu_e, sigma_e, chattering"
     )
     args = parser.parse_args(argv)
-    error = tuple(args.oracle_error)
     cases = [(s, c_f) for s in ("slow", "fast") for c_f in (0.0, 100.0)]
     if args.metrics:
         _print_metrics(args, cases)
@@ -262,10 +303,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     with ProcessPoolExecutor(2) as pool:
         for variant in args.variants:
-            jobs = [
-                (args.controller, variant, s, c_f, args.stop, args.after, 0.0, 0, error)
-                for s, c_f in cases
-            ]
+            jobs = [_job(args, variant, s, c_f) for s, c_f in cases]
             metrics = list(pool.map(run_case, jobs))
             m_e = " / ".join(f"{m['max_deg']:.4f}" for m in metrics)
             late = " / ".join(f"{m['max_after']:.4f}" for m in metrics)
@@ -277,13 +315,9 @@ def main(argv: list[str] | None = None) -> None:
 
 def _print_metrics(args: argparse.Namespace, cases: list[tuple[str, float]]) -> None:
     """M_e, mu_e, sigma_e [deg] and the chattering index [V] of every case."""
-    error = tuple(args.oracle_error)
     with ProcessPoolExecutor(2) as pool:
         for variant in args.variants:
-            jobs = [
-                (args.controller, variant, s, c_f, args.stop, args.after, 0.0, 0, error)
-                for s, c_f in cases
-            ]
+            jobs = [_job(args, variant, s, c_f) for s, c_f in cases]
             for (scenario, c_f), m in zip(cases, pool.map(run_case, jobs), strict=True):
                 print(
                     f"{args.controller} {variant:12s} {scenario} c_f={c_f:g}:"
@@ -296,7 +330,6 @@ def _print_metrics(args: argparse.Namespace, cases: list[tuple[str, float]]) -> 
 
 def _print_spread(args: argparse.Namespace, cases: list[tuple[str, float]]) -> None:
     """Median M_e per case over the seeds, with its range, and the largest chattering."""
-    error = tuple(args.oracle_error)
     print(
         f"M_e [deg] median (min-max) over {args.seeds} seeds of {args.theta_noise:g} rad theta "
         "noise: slow c_f=0 / slow 100 / fast 0 / fast 100, largest chattering [V]"
@@ -307,8 +340,7 @@ def _print_spread(args: argparse.Namespace, cases: list[tuple[str, float]]) -> N
             chattering = 0.0
             for scenario, c_f in cases:
                 jobs = [
-                    (args.controller, variant, scenario, c_f, args.stop, args.after)
-                    + (args.theta_noise, seed, error)
+                    _job(args, variant, scenario, c_f, args.theta_noise, seed)
                     for seed in range(args.seeds)
                 ]
                 metrics = list(pool.map(run_case, jobs))

@@ -36,26 +36,37 @@ def test_off_by_default(packages: Path) -> None:
     assert run(packages, "pid", "jacobi", None) == run(packages, "pid", "jacobi", 0)
 
 
-def test_compensation_brings_the_arc_jacobi_error_back_to_its_gauss_seidel_level(
-    packages: Path,
+@pytest.mark.parametrize("loop", ["arc", "rbf_smc", "eso_bc", "pid"])
+def test_the_learned_predictor_brings_every_jacobi_loop_back_to_its_gauss_seidel_errors(
+    packages: Path, loop: str
 ) -> None:
+    gs = run(packages, loop, "gs", None)
+    jacobi = run(packages, loop, "jacobi", None)
+    compensated = run(packages, loop, "jacobi", 1)
+    # measured over these 4 s: within 4 % (ESO-BC M_e; the others within 1 %)
+    for name in ("max_deg", "mean_deg", "std_deg"):
+        assert abs(compensated[name] / gs[name] - 1.0) < 0.10, name
+    # less chattering than with the delay; 1.3-2.1 times Gauss-Seidel's (docs/hosts.md)
+    assert compensated["chattering_v"] < jacobi["chattering_v"]
+    assert compensated["chattering_v"] < 2.5 * gs["chattering_v"]
+
+
+def test_the_arc_model_prediction_removes_the_delay_chattering(packages: Path) -> None:
     gs = run(packages, "arc", "gs", None)
     jacobi = run(packages, "arc", "jacobi", None)
-    compensated = run(packages, "arc", "jacobi", 1)
+    compensated = run(packages, "arc", "jacobi", 2)
     assert jacobi["max_deg"] > 1.2 * gs["max_deg"]  # the delay costs the ARC
-    # the start (the stick-slip through the Stribeck region, t = 0.16 s) is 12 % above Gauss-Seidel;
-    # the reversals after it come out below it (docs/hosts.md)
+    # the start (the first break-away from stiction) is 12 % above Gauss-Seidel (docs/hosts.md)
     assert abs(compensated["max_deg"] / gs["max_deg"] - 1.0) < 0.15
     assert abs(compensated["mean_deg"] / gs["mean_deg"] - 1.0) < 0.25
-    # the model-based prediction also removes the delay's chattering (20x without it)
     assert jacobi["chattering_v"] > 10.0 * gs["chattering_v"]
-    assert compensated["chattering_v"] < 2.0 * gs["chattering_v"]
+    assert compensated["chattering_v"] < 2.0 * gs["chattering_v"]  # 1.05x
 
 
-def test_compensation_removes_the_rbf_smc_jacobi_chattering(packages: Path) -> None:
+def test_the_rbf_smc_model_prediction_removes_the_delay_chattering(packages: Path) -> None:
     gs = run(packages, "rbf_smc", "gs", None)
     jacobi = run(packages, "rbf_smc", "jacobi", None)
-    compensated = run(packages, "rbf_smc", "jacobi", 1)
+    compensated = run(packages, "rbf_smc", "jacobi", 2)
     # its high-gain switching law has no margin for the delay: volts of chattering without
     assert jacobi["chattering_v"] > 10.0 * gs["chattering_v"]
     # predicted with its observers (run for the prediction alone): 1.10x here (0-4 s), 1.3-1.9x
@@ -63,6 +74,14 @@ def test_compensation_removes_the_rbf_smc_jacobi_chattering(packages: Path) -> N
     assert compensated["chattering_v"] < 2.0 * gs["chattering_v"]
     for name in ("max_deg", "mean_deg", "std_deg"):
         assert abs(compensated[name] / gs[name] - 1.0) < 0.05
+
+
+@pytest.mark.parametrize("loop", ["eso_bc", "pid"])
+def test_model_prediction_is_refused_for_a_controller_without_a_model(
+    packages: Path, loop: str
+) -> None:
+    with pytest.raises(Exception, match="delay_compensation = 2 is for the ARC and the RBF-SMC"):
+        run(packages, loop, "jacobi", 2)
 
 
 def test_the_rbf_smc_law_does_not_read_the_observers_it_runs_for_prediction() -> None:
@@ -81,11 +100,6 @@ def test_the_rbf_smc_law_does_not_read_the_observers_it_runs_for_prediction() ->
     assert core.diagnostics() == twin.diagnostics()
     assert core.dob1.d_hat != 0.0 and core.dob2.d_hat != 0.0  # they did run
     assert twin.dob1.d_hat == 0.0 and twin.dob2.d_hat == 0.0
-
-
-@pytest.mark.parametrize("loop", ["eso_bc", "pid"])
-def test_controllers_without_a_predictor_are_left_uncompensated(packages: Path, loop: str) -> None:
-    assert run(packages, loop, "jacobi", 1) == run(packages, loop, "jacobi", 0)
 
 
 def test_the_arc_prediction_is_closer_to_the_next_sample_than_the_held_one() -> None:
@@ -128,3 +142,55 @@ def test_the_arc_look_ahead_copy_steps_like_a_deep_copy_and_leaves_the_core_alon
         ahead = core.copy_for_prediction().step(t + h, theta, p_L)
         assert ahead == copy.deepcopy(twin).step(t + h, theta, p_L)
     assert core.diagnostics() == twin.diagnostics()
+
+
+def _linear_loop(n: int, h: float = 1e-3) -> list[tuple[float, float, float, float]]:
+    """Samples (theta, p_L, u over [t, t+h], u over [t-h, t]) of a system whose next increments
+    are exactly linear in the predictor's regressor: a damped oil spring driven by u."""
+    rng = np.random.default_rng(3)
+    theta, dtheta, p = 0.0, 0.0, 0.0
+    u_before = 0.0
+    rows = []
+    for _ in range(n):
+        u = 5.0 * np.sin(0.01 * len(rows)) + 0.5 * rng.standard_normal()
+        rows.append((theta, p, u, u_before))
+        dtheta_next = 0.9 * dtheta + 2e-10 * p + 1e-5 * u_before
+        p = 0.95 * p + 1e4 * u - 1e6 * dtheta + 50.0
+        theta, dtheta, u_before = theta + dtheta_next, dtheta_next, u
+    return rows
+
+
+def test_the_learned_predictor_converges_to_the_exact_model_of_a_linear_system() -> None:
+    from controller_fmu.delay import ArxPredictor
+
+    rows = _linear_loop(3000)
+    arx = ArxPredictor(0.999)
+    errors = []
+    for k in range(len(rows) - 1):
+        theta, p, u_held, u_before = rows[k]
+        theta_ahead, p_ahead = arx.predict(theta, p, u_held, u_before, 1e-3)
+        errors.append((abs(theta_ahead - rows[k + 1][0]), abs(p_ahead - rows[k + 1][1])))
+    errors = np.array(errors)
+    step = np.abs(np.diff(np.array(rows)[:, :2], axis=0)).mean(axis=0)  # the held prediction's
+    early, late = errors[100:300].max(axis=0), errors[1000:].max(axis=0)
+    assert np.all(late < 0.01 * step)  # measured 8e-5 (theta) and 5e-3 (p_L) of a step's change
+    assert np.all(late < 0.2 * early)  # and still improving
+
+
+def test_the_learned_predictor_stays_bounded_without_excitation_and_restarts_on_a_new_step() -> (
+    None
+):
+    from controller_fmu.delay import ArxPredictor
+
+    arx = ArxPredictor(0.998)
+    for _ in range(3 * ArxPredictor.WARM_UP):
+        arx.predict(0.1, 1e5, 1.0, 1.0, 1e-3)
+    for _ in range(200_000):  # a load at rest: forgetting alone would grow P by 0.998^-200000
+        arx._learn(arx.phi, 0.0, 0.0)
+    assert np.trace(arx.covariance) <= ArxPredictor.P0 * ArxPredictor.N_REGRESSORS * (1 + 1e-12)
+    theta_ahead, p_ahead = arx.predict(0.1, 1e5, 1.0, 1.0, 1e-3)
+    assert abs(theta_ahead - 0.1) < 1e-9 and abs(p_ahead - 1e5) < 1e-3
+    arx.predict(0.1, 1e5, 1.0, 1.0, 1e-3 * (1.0 + 1e-12))  # the last bit of a snapped step
+    assert arx.learned > 0
+    arx.predict(0.1, 1e5, 1.0, 1.0, 2e-3)  # a new step size: learned again from nothing
+    assert arx.learned == 0
