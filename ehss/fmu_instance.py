@@ -3,6 +3,7 @@ scripts; the master keeps its own hot-path loop)."""
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from ctypes import byref
@@ -32,19 +33,45 @@ def unpacked(path: Path | str) -> tuple[Any, str]:
     return _UNPACKED[key]
 
 
-def logging_callbacks(sink: Callable[[int, str], None]) -> fmi2CallbackFunctions:
-    """fmi2CallbackFunctions whose logger hands each message (status, text) to ``sink``.
-    Keep the returned object alive as long as the FMU instance."""
+_SINKS: dict[int, Callable[[int, str], None]] = {}  # componentEnvironment key -> its sink
+_KEYS = itertools.count(1)
 
-    def logger(component: Any, instance: Any, status: int, category: Any, message: bytes) -> None:
+
+def _dispatch(
+    environment: int | None, instance: Any, status: int, category: Any, message: bytes
+) -> None:
+    sink = _SINKS.get(environment or 0)
+    if sink is not None:
         sink(status, (message or b"").decode("utf-8", "replace"))
 
+
+_DISPATCH = fmi2CallbackLoggerTYPE(_dispatch)  # one C callback for every instance, never freed
+
+
+def logging_callbacks(sink: Callable[[int, str], None]) -> fmi2CallbackFunctions:
+    """fmi2CallbackFunctions whose logger hands each message (status, text) to ``sink``.
+
+    fmpy's logger proxy (``addLoggerProxy``, which formats the variadic message) keeps a single
+    Python logger for the whole process, the last one registered: with one logger per instance,
+    every FMU's messages went to the instance created last (a failing controller's error
+    reached the plant's log). So every instance registers the same dispatcher, and its
+    componentEnvironment, which the FMU hands back with each message, is the key of its sink.
+    Keep the returned object alive as long as the FMU instance; ``release_logging`` after
+    freeing it."""
+    key = next(_KEYS)
+    _SINKS[key] = sink
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.logger = _DISPATCH
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    callbacks.componentEnvironment = key
     addLoggerProxy(byref(callbacks))
     return callbacks
+
+
+def release_logging(callbacks: fmi2CallbackFunctions) -> None:
+    """Forget the sink of ``logging_callbacks`` (after fmi2FreeInstance)."""
+    _SINKS.pop(int(callbacks.componentEnvironment or 0), None)
 
 
 class Instance:
@@ -86,6 +113,7 @@ class Instance:
             self.fmu.terminate()
         finally:
             self.fmu.freeInstance()
+            release_logging(self._callbacks)
 
 
 @contextmanager

@@ -181,9 +181,12 @@ class _Instance:
         if self.phase == "initialized":
             with suppress(Exception):  # an FMU that fails to terminate is still freed
                 self.fmu.terminate()
+        from ehss.fmu_instance import release_logging
+
         if self.phase != "loaded":
             with suppress(Exception):
                 self.fmu.freeInstance()
+        release_logging(self._callbacks)
         self.phase = "freed"
 
 

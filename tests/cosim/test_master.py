@@ -109,6 +109,21 @@ def test_a_parameter_the_fmu_refuses_is_reported_at_initialization(tiny_ssp: Pat
         simulate_ssp(tiny_ssp, quiet=True, overrides={"plant": {"tau": -1.0}})
 
 
+def test_each_instance_gets_its_own_log_messages(tiny_fmus: dict[str, Path]) -> None:
+    from ehss.fmu_instance import instance
+
+    # fmpy's logger proxy keeps one Python logger per process: the first instance's error used
+    # to reach the instance created last
+    plant = tiny_fmus["plant"]
+    with instance(plant, "first") as first, instance(plant, "second") as second:
+        first.fmu.setupExperiment(startTime=0.0)
+        first.fmu.enterInitializationMode()
+        with pytest.raises(Exception, match="fmi2SetReal"):  # fmpy: the status was fmi2Error
+            first.fmu.setReal([first.vr["tau"]], [-1.0])
+        assert any("tau = -1.0" in text for _, text in first.messages)
+        assert not any("tau" in text for _, text in second.messages)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
