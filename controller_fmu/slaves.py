@@ -56,9 +56,9 @@ DELAY_FORGETTING = Param(
     "1",
     0.999,
     "forgetting factor of the least squares of delay_compensation = 1: a memory of about "
-    "1 / (1 - lambda) steps (at 0.995 the compensated ESO-BC and PID loops were measured "
-    "unstable)",
-    lower=0.998,
+    "1 / (1 - lambda) steps (measured from 0.98 to 1; at 0.99 and below the ESO-BC chatters "
+    "about three times more, docs/hosts.md)",
+    lower=0.98,
     upper=1.0,
 )
 
