@@ -83,7 +83,7 @@ class ControllerSlave(TableSlave):
         core = self.CORE(**params)
         if not compensate:
             return core
-        return OneStepAhead(core, ("arx", "model")[compensate - 1], forgetting)
+        return OneStepAhead(core, OneStepAhead.PREDICTORS[compensate - 1], forgetting)
 
     def advance(self, t: float, h: float) -> None:
         if isinstance(self.core, OneStepAhead):

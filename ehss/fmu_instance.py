@@ -92,9 +92,6 @@ class Instance:
         )
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
 
-    def _log(self, status: int, text: str) -> None:
-        self.messages.append((status, text))
-
     def initialize(self, **params: float) -> None:
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
