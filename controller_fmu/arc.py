@@ -9,7 +9,11 @@ no step-size parameter; internal sub-steps of the differentiators are the parame
 ``diff_substeps``. The true velocity is never read: omega comes from the differentiator (27).
 
 Order of one step at t_k with dt = t_k - t_{k-1}:
- 1. x3 = D_m p_L / J (11); differentiators (27), (28) over dt -> x2_bar, x2_bar', x3_bar';
+ 1. x3 = D_m p_L / J (11); differentiators (27), (28) over dt -> x2_bar, x2_bar', x3_bar'; by
+    default (``diff_known_input`` = 1) with their known inputs, the parts of theta'' and x3' the
+    model already explains: x3 + f1_hat for (27) and f2_hat + g2_hat u_{k-1} + G1_hat for (28),
+    with the network outputs of step k-1 (docs/deviations.md, "Eqs. (27), (28) with their known
+    inputs");
  2. e1, e2 (44), s (14); activations h(x), h(O) with x = [x1, x2_bar, x3] and
     O = [x1, x2_bar, x3, u_{k-1}] (32), one vector per input set shared by its networks;
  3. network outputs (33), (39), (46) with the current weights; DOBs (37) over dt with the
@@ -98,10 +102,17 @@ class ArcController:
         self.net_G1 = RbfNetwork(n, p["gamma_G1"], p["Gamma_G1"])
         self.net_G2 = RbfNetwork(n, p["gamma_G2"], p["Gamma_G2"])
         substeps = int(p["diff_substeps"])
+        # diff_known_input: theta'' = x3 + f1_hat + (the d1 residual), x3' = f2_hat + g2_hat u +
+        # G1_hat + (the d2 residual); the known parts enter line 1 of (27) and line 0 of (28)
+        self.known_input = p["diff_known_input"] >= 0.5
         self.diff_theta = LevantDifferentiator(
-            (p["zeta1"], p["zeta2"], p["zeta3"], p["zeta4"]), substeps
+            (p["zeta1"], p["zeta2"], p["zeta3"], p["zeta4"]),
+            substeps,
+            1 if self.known_input else None,
         )
-        self.diff_x3 = LevantDifferentiator((p["xi1"], p["xi2"], p["xi3"]), substeps)
+        self.diff_x3 = LevantDifferentiator(
+            (p["xi1"], p["xi2"], p["xi3"]), substeps, 0 if self.known_input else None
+        )
         self.dob1_order = int(p["dob1_order"])
         self.dob1 = (
             Type2DisturbanceObserver(p["kappa1"], p["dob_rate_bound1"])
@@ -129,6 +140,13 @@ class ArcController:
         self.dob2.reset()
         self.t_prev: float | None = None
         self.u = 0.0  # the output held over the last interval (used by O and (37))
+        # diff_known_input: the previous step's network outputs and x3 (the known inputs are
+        # the network outputs of step k-1 with x3 on the straight line from x3_{k-1} to x3_k)
+        self._f1_prev = 0.0
+        self._f2_G1_prev = 0.0  # f2_hat + G1_hat
+        self._g2_net_prev = 0.0
+        self._x3_prev_sample = 0.0
+        self._p_L_prev = 0.0
         self.u_unsat = 0.0
         self._sample = (0.0, 0.0)  # the latest (theta, p_L)
         self._observed = (0.0, 0.0)  # the observers' d1_hat, d2_hat at the latest sample
@@ -174,6 +192,10 @@ class ArcController:
         p = self.params
         return self._g2_coef * math.sqrt(max(p["P_s"] - math.tanh(p["c_v"] * u) * p_L, 0.0))
 
+    def _g2_model(self, p_L: float, u: float) -> float:
+        """g2_hat at (p_L, u) with the previous step's g2 network output and the floor."""
+        return max(self.g2_nominal(p_L, u) + self._g2_net_prev, self._g2_min)
+
     def step(self, t: float, theta: float, p_L: float) -> float:
         """One sampled-data step at time t with the measured theta [rad] and p_L [Pa]; returns u."""
         p = self.params
@@ -185,9 +207,21 @@ class ArcController:
         # 1. differentiators (27), (28)
         omega_prev = self.diff_theta.z[1]
         x3_prev = self.diff_x3.z[0]
-        z = self.diff_theta.update(theta, dt)
-        v = self.diff_x3.update(x3, dt)
-        omega_est, acc_est, x3_rate = z[1], z[2], v[1]
+        if self.known_input:
+            f1_prev, u_held = self._f1_prev, self.u
+            known_acc_prev, known_acc = self._x3_prev_sample + f1_prev, x3 + f1_prev
+            known_x3_prev = self._f2_G1_prev + self._g2_model(self._p_L_prev, u_held) * u_held
+            known_x3 = self._f2_G1_prev + self._g2_model(p_L, u_held) * u_held
+            z = self.diff_theta.update(theta, dt, known_acc_prev, known_acc)
+            v = self.diff_x3.update(x3, dt, known_x3_prev, known_x3)
+            # z2, v1 estimate the unknown parts; add the known parts back
+            omega_est, acc_est, x3_rate = z[1], z[2] + known_acc, v[1] + known_x3
+        else:
+            z = self.diff_theta.update(theta, dt)
+            v = self.diff_x3.update(x3, dt)
+            omega_est, acc_est, x3_rate = z[1], z[2], v[1]
+        self._x3_prev_sample = x3
+        self._p_L_prev = p_L
         # the velocity form of (37): the interval's change of the estimate in place of its rate
         vel_form = p["dob1_rate"] >= 0.5 and dt > 0.0
         acc_dob = (omega_est - omega_prev) / dt if vel_form else acc_est
@@ -226,7 +260,8 @@ class ArcController:
         f2_hat = self.net_f2.output(hx)
         g2_nom = self.g2_nominal(p_L, u_prev)
         # floor of Assumption 2 at the nominal g2 of p_L = 0 (g2_nom itself is 0 at p_L = P_s)
-        g2_hat = max(g2_nom + self.net_g2.output(ho), self._g2_min)
+        g2_net = self.net_g2.output(ho)
+        g2_hat = max(g2_nom + g2_net, self._g2_min)
         G1_hat = self.net_G1.output(ho) if self.use_dob else 0.0
         G2_hat = self.net_G2.output(ho)
         if self.observe_for_prediction:
@@ -277,6 +312,9 @@ class ArcController:
             - (lam + k) * (x3 + f1_hat + d1_hat - ad)
             - k * lam * e2
         )
+        self._f1_prev = f1_hat
+        self._f2_G1_prev = f2_hat + G1_hat
+        self._g2_net_prev = g2_net
         u_eq = numerator / g2_hat
         phi = p["phi"]
         if phi > 0.0:

@@ -7,17 +7,18 @@ docs/deviations.md ("ARC").
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
-from controller_fmu.levant import levant_gains
+from controller_fmu.levant import LEVANT_LAMBDAS, levant_gains
 from fmu_support.params import Param, non_negative, positive
 
-# Lipschitz constants of the differentiators (docs/deviations.md, "Differentiator gains"): the
+# Lipschitz constant of the plain (27) (docs/deviations.md, "Differentiator gains"): the
 # sampling-error scale L T^2 of the estimated derivative at T = 1 ms is 1e-4 of the amplitude of
-# the disturbance (61) acting on it: theta'' (d1 = 1.5e3 rad/s2) and x3' (d2 = 1e6 rad/s3).
-L_THETA = 1.5e5  # [rad/s4], bound on |theta^(4)| for (27)
-L_X3 = 1e8  # [rad/s5], bound on |x3^(3)| for (28)
-_ZETA = levant_gains(3, L_THETA)
-_XI = levant_gains(2, L_X3)
+# the disturbance (61) acting on it, theta'' (d1 = 1.5e3 rad/s2). Kept by the RBF-SMC and the
+# options that use (27) without its known input; (28) without it had L_X3_PLAIN by the same rule
+# (x3', d2 = 1e6 rad/s3).
+L_THETA_PLAIN = 1.5e5  # [rad/s4], bound on |theta^(4)| for the plain (27)
+L_X3_PLAIN = 1e8  # [rad/s5], bound on |x3^(3)| for the plain (28)
 
 # Type-2 observers (docs/deviations.md, "Eq. (37): type-2 observers"): the open loop of the
 # critically damped observer, (2 w s + w^2)/s^2 with w = 1/kappa, crosses 1 at
@@ -25,12 +26,24 @@ _XI = levant_gains(2, L_X3)
 # surface loop (15), so the observers stay slower than the loop they feed: kappa = 2.06 / k.
 K_SURFACE = 150.0
 KAPPA_TYPE2 = math.sqrt(2.0 + math.sqrt(5.0)) / K_SURFACE  # 13.7 ms
-# The d1 observer in the velocity form of (37) (dob1_rate = 1: the interval's change of x2_bar,
-# no acceleration estimate): the type-2 observer with the printed first-order observer's
-# high-frequency gain, l1 = 2 / kappa1 = 1 / kappa_printed (kappa_printed = 5 ms);
-# docs/deviations.md
+# The d1 observer in the velocity form of (37) behind the plain (27) (the session-2 default):
+# the type-2 observer with the printed first-order observer's high-frequency gain,
+# l1 = 2 / kappa1 = 1 / kappa_printed (kappa_printed = 5 ms); docs/deviations.md
 KAPPA_PRINTED = 0.005
 KAPPA1_VELOCITY = 2.0 * KAPPA_PRINTED  # 10 ms
+
+# The default (docs/deviations.md, "Eqs. (27), (28) with their known inputs"): (27) takes the
+# measured x3 + f1_hat as the known part of theta'', (28) f2_hat + g2_hat u + G1_hat as the known
+# part of x3', so that their next states estimate the residuals of (37). L then bounds the second
+# derivative of that residual, and is set so that the differentiator settles a change of the
+# residual of the size of its disturbance's bound (61) within the time constant of the observer
+# it feeds: (delta / L)^(1/2) = kappa, L = delta / kappa^2.
+D1_BOUND = 1.5e3  # [rad/s2], amplitude of d1 in (61) (Assumption 3)
+D2_BOUND = 1e6  # [rad/s3], amplitude of d2 in (61)
+L_THETA = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as printed
+L_X3 = D2_BOUND / KAPPA_TYPE2**2  # 5.3e9 rad/s5, kappa2 = 13.7 ms
+_ZETA = levant_gains(3, L_THETA)
+_XI = levant_gains(2, L_X3)
 
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
@@ -66,6 +79,19 @@ ARC_PARAMETERS: tuple[Param, ...] = (
     positive("xi1", "xi_1", "(rad/s2)^(1/3)/s", _XI[0], "gain of line 1 of (28), 2 L^(1/3)"),
     positive("xi2", "xi_2", "(rad/s2)^(1/2)/s", _XI[1], "gain of line 2 of (28), 1.5 L^(1/2)"),
     positive("xi3", "xi_3", "rad/s5", _XI[2], "gain of line 3 of (28), 1.1 L"),
+    Param(
+        "diff_known_input",
+        "-",
+        "1",
+        1,
+        "1 = the differentiators take the known part of the derivative they end on as a known "
+        "input (Levant's differentiator with a known input): (27) the acceleration x3 + f1_hat, "
+        "(28) the rate f2_hat + g2_hat u + G1_hat, so that their next states estimate the "
+        "residuals of (37); 0 = (27), (28) as printed, on theta and x3 alone",
+        lower=0,
+        upper=1,
+        integer=True,
+    ),
     Param(
         "diff_substeps",
         "-",
@@ -186,9 +212,9 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "kappa1",
         "kappa_1",
         "s",
-        KAPPA1_VELOCITY,
-        "time constant of the d1 observer (37); the type-2 velocity-form default is twice the "
-        "printed 5 ms (the same high-frequency gain 2/kappa1 as the printed 1/kappa1)",
+        KAPPA_PRINTED,
+        "time constant of the d1 observer (37), as printed (behind the plain (27), "
+        "diff_known_input = 0, the velocity form is stable from about 7 ms: use 10 ms there)",
     ),
     positive(
         "kappa2",
@@ -281,6 +307,7 @@ ARC_PARAMETERS: tuple[Param, ...] = (
 
 # The Section 5.1 item-1 values as printed (with the typo fixes of docs/deviations.md only)
 PRINTED_ARC: dict[str, float] = {
+    "diff_known_input": 0,
     "dob1_rate": 0,
     "dob1_order": 1,
     "dob2_order": 1,
@@ -298,12 +325,31 @@ PRINTED_ARC: dict[str, float] = {
     "Gamma_f1": 1e3,
 }
 
-# Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers
-RBF_SMC: dict[str, float] = {"use_dob": 0, "eta1": 1500.0, "sigma_from_model": 0}
+# (27), (28) without their known inputs, with their own Lipschitz constants (the session-2
+# differentiators)
+PLAIN_DIFFERENTIATOR: dict[str, float] = (
+    {"diff_known_input": 0}
+    | {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, L_THETA_PLAIN))}
+    | {f"xi{i + 1}": g for i, g in enumerate(levant_gains(2, L_X3_PLAIN))}
+)
+
+# The session-2 default: the plain (27), the d1 line in the velocity form at kappa1 = 10 ms
+# (scripts/arc_study.py --plain)
+PLAIN_VELOCITY_FORM: dict[str, float] = PLAIN_DIFFERENTIATOR | {"kappa1": KAPPA1_VELOCITY}
+
+# Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers. It keeps
+# the plain differentiators (27), (28): their known inputs are the observers' model (x3 + f1_hat,
+# f2_hat + g2_hat u + G1_hat), and the RBF-SMC has no observers (kappa1 matters only to the
+# observers its delay compensation runs beside it).
+RBF_SMC: dict[str, float] = PLAIN_VELOCITY_FORM | {
+    "use_dob": 0,
+    "eta1": 1500.0,
+    "sigma_from_model": 0,
+}
 
 # The first-order observers (37) as printed, with the rest of the final gains: the previous
 # default, kept for comparison (scripts/arc_study.py --first-order)
-FIRST_ORDER_DOB: dict[str, float] = {
+FIRST_ORDER_DOB: dict[str, float] = PLAIN_DIFFERENTIATOR | {
     "dob1_rate": 0,
     "dob1_order": 1,
     "dob2_order": 1,
@@ -313,21 +359,26 @@ FIRST_ORDER_DOB: dict[str, float] = {
 
 # The type-2 observers with the acceleration estimate z2 of (27) in the d1 residual and
 # kappa1 = kappa2 = 13.7 ms: the previous default (scripts/arc_study.py --acceleration-form)
-ACCELERATION_FORM_DOB: dict[str, float] = {"dob1_rate": 0, "kappa1": KAPPA_TYPE2}
+ACCELERATION_FORM_DOB: dict[str, float] = PLAIN_DIFFERENTIATOR | {
+    "dob1_rate": 0,
+    "kappa1": KAPPA_TYPE2,
+}
 
 
-def step_scaled_gains(step: float, eta1: float) -> dict[str, float]:
+def step_scaled_gains(step: float, params: Mapping[str, float]) -> dict[str, float]:
     """The step-bound gains for a communication step ``step`` [s] (docs/deviations.md, "Sampling
-    evidence"): the sampled reaching law's eta2 = 1/(4T) with phi = eta1/eta2, and the
-    differentiator gains for L T^2 fixed at its 1 ms value (the same sampling-error scale).
+    evidence") of a controller whose 1 ms parameters are ``params``: the sampled reaching law's
+    eta2 = 1/(4T) with phi = eta1/eta2, and the differentiator gains for L T^2 fixed at its 1 ms
+    value (the same sampling-error scale; L is read back from the last gains, 1.1 L).
 
     kappa1, kappa2 keep their values (scaling them with T destabilises the loop at any step). At
     T = 1 ms this is the default table.
     """
     r = 1e-3 / step
-    zeta = levant_gains(3, L_THETA * r * r)
-    xi = levant_gains(2, L_X3 * r * r)
+    lam0 = LEVANT_LAMBDAS[0]
+    zeta = levant_gains(3, params["zeta4"] / lam0 * r * r)
+    xi = levant_gains(2, params["xi3"] / lam0 * r * r)
     eta2 = 1.0 / (4.0 * step)
-    gains = {"eta2": eta2, "phi": eta1 / eta2}
+    gains = {"eta2": eta2, "phi": params["eta1"] / eta2}
     gains |= {f"zeta{i + 1}": zeta[i] for i in range(4)}
     return gains | {f"xi{i + 1}": xi[i] for i in range(3)}

@@ -20,6 +20,14 @@ tau^s/s! z_{i+s} to each explicit step, so the discrete error keeps the continuo
 order |z_i - f^(i)| <= mu_i L tau^(n+1-i). Each sampling interval [t_prev, t] is covered by
 ``substeps`` such steps, the input being the first-order hold of the two latest samples
 (the straight line from f(t_prev) to f(t)), so that z(t) has used the sample f(t).
+
+Known input (``known_line`` = m): when part of a derivative is known, f^(m+1) = k(t) + phi(t)
+with k measured or computed, Levant's differentiator estimates the unknown part only: line m
+becomes z_m' = v_m + k, so that z_i still estimates f^(i) for i <= m while z_{m+1} estimates
+phi and z_{m+2} its rate (Levant 2003, section 6; the HOSM observer of a system with a known
+input, Fridman, Levant, Davila 2007, "Observation of linear systems with unknown inputs via
+high-order sliding-modes", Int. J. Syst. Sci. 38). The Taylor terms of the lines i <= m then
+carry k and its rate (the first-order hold of k between the two samples, like f).
 """
 
 from __future__ import annotations
@@ -48,12 +56,20 @@ def levant_gains(order: int, lipschitz: float) -> tuple[float, ...]:
 class LevantDifferentiator:
     """Eq. (27) (order 3) or eq. (28) (order 2): z[i] estimates the i-th derivative of f."""
 
-    def __init__(self, gains: tuple[float, ...] | list[float], substeps: int = 1) -> None:
+    def __init__(
+        self,
+        gains: tuple[float, ...] | list[float],
+        substeps: int = 1,
+        known_line: int | None = None,
+    ) -> None:
         self.order = len(gains) - 1
         if self.order < 1:
             raise ValueError("a differentiator needs at least two gains")
         if substeps < 1:
             raise ValueError(f"substeps = {substeps!r} must be at least 1")
+        if known_line is not None and not 0 <= known_line < self.order:
+            raise ValueError(f"known_line = {known_line!r} is outside 0..{self.order - 1}")
+        self.known_line = known_line
         self.gains = [float(g) for g in gains]
         n = self.order
         # exponents (n-i)/(n+1-i) of the injection terms, i = 0..n-1
@@ -91,28 +107,43 @@ class LevantDifferentiator:
         v[n] = -g[n] if e > 0.0 else g[n] if e < 0.0 else 0.0
         return v
 
-    def _run(self, f0: float, df: float, tau: float, m: int) -> None:
-        """Generic order: ``m`` Livne-Levant sub-steps with the input f0 + df j."""
+    def _run(
+        self, f0: float, df: float, tau: float, m: int, k0: float = 0.0, dk: float = 0.0
+    ) -> None:
+        """Generic order: ``m`` Livne-Levant sub-steps with the input f0 + df j and, on line
+        ``known_line``, the known input k0 + dk j (rate dk / tau)."""
         n = self.order
+        line = -1 if self.known_line is None else self.known_line
         taylor = [tau**s / math.factorial(s) for s in range(n + 1)]
+        k_rate = dk / tau
         for j in range(m):
             v = self._injections(f0 + df * j)
+            known = k0 + dk * j
             z = self.z
             new = [0.0] * (n + 1)
             for i in range(n + 1):
-                acc = z[i] + tau * v[i]
+                acc = z[i] + tau * (v[i] + known if i == line else v[i])
                 for s in range(2, n + 1 - i):
                     acc += taylor[s] * z[i + s]
+                if i < line:  # the s-th derivative of z_i carries k from s = line + 1 - i on
+                    acc += taylor[line + 1 - i] * known
+                if i <= line and line + 2 <= n:  # and its rate one order higher
+                    acc += taylor[line + 2 - i] * k_rate
                 new[i] = acc
             self.z = new
 
-    def _run3(self, f0: float, df: float, tau: float, m: int) -> None:
-        """Eq. (27), n = 3, unrolled: the same arithmetic as ``_run`` on local floats."""
+    def _run3(
+        self, f0: float, df: float, tau: float, m: int, k0: float = 0.0, dk: float = 0.0
+    ) -> None:
+        """Eq. (27), n = 3, unrolled: the same arithmetic as ``_run`` on local floats; the known
+        input k0 + dk j, if any, on line 1 (theta'' = k + phi: z2 estimates phi)."""
         g0, g1, g2, g3 = self.gains
         p0, p1, p2 = self.powers
         t2, t3 = tau * tau / 2.0, tau**3 / 6.0
+        k_rate = dk / tau
         z0, z1, z2, z3 = self.z
         for j in range(m):
+            k = k0 + dk * j
             e = z0 - (f0 + df * j)
             v0 = z1 - g0 * e**p0 if e > 0.0 else z1 + g0 * (-e) ** p0 if e < 0.0 else z1
             e = z1 - v0
@@ -122,36 +153,44 @@ class LevantDifferentiator:
             e = z3 - v2
             v3 = -g3 if e > 0.0 else g3 if e < 0.0 else 0.0
             z0, z1, z2, z3 = (
-                z0 + tau * v0 + t2 * z2 + t3 * z3,
-                z1 + tau * v1 + t2 * z3,
+                z0 + tau * v0 + t2 * (z2 + k) + t3 * (z3 + k_rate),
+                z1 + tau * (v1 + k) + t2 * (z3 + k_rate),
                 z2 + tau * v2,
                 z3 + tau * v3,
             )
         self.z = [z0, z1, z2, z3]
 
-    def _run2(self, f0: float, df: float, tau: float, m: int) -> None:
-        """Eq. (28), n = 2, unrolled: the same arithmetic as ``_run`` on local floats."""
+    def _run2(
+        self, f0: float, df: float, tau: float, m: int, k0: float = 0.0, dk: float = 0.0
+    ) -> None:
+        """Eq. (28), n = 2, unrolled: the same arithmetic as ``_run`` on local floats; the known
+        input k0 + dk j, if any, on line 0 (x3' = k + phi: z1 estimates phi)."""
         g0, g1, g2 = self.gains
         p0, p1 = self.powers
         t2 = tau * tau / 2.0
+        k_rate = dk / tau
         z0, z1, z2 = self.z
         for j in range(m):
+            k = k0 + dk * j
             e = z0 - (f0 + df * j)
             v0 = z1 - g0 * e**p0 if e > 0.0 else z1 + g0 * (-e) ** p0 if e < 0.0 else z1
             e = z1 - v0
             v1 = z2 - g1 * e**p1 if e > 0.0 else z2 + g1 * (-e) ** p1 if e < 0.0 else z2
             e = z2 - v1
             v2 = -g2 if e > 0.0 else g2 if e < 0.0 else 0.0
-            z0, z1, z2 = z0 + tau * v0 + t2 * z2, z1 + tau * v1, z2 + tau * v2
+            z0, z1, z2 = z0 + tau * (v0 + k) + t2 * (z2 + k_rate), z1 + tau * v1, z2 + tau * v2
         self.z = [z0, z1, z2]
 
-    def update(self, f: float, dt: float) -> list[float]:
+    def update(
+        self, f: float, dt: float, known_prev: float = 0.0, known: float = 0.0
+    ) -> list[float]:
         """Advance over a sampling interval of length dt ending at the sample f; return z.
 
         Livne-Levant step per sub-step of length tau = dt / substeps:
         z_i <- z_i + tau v_i + sum_{s>=2} tau^s / s! z_{i+s}, with the input on the straight line
-        between the previous and this sample (first-order hold). The first call only
-        initialises (z0 = f).
+        between the previous and this sample (first-order hold). With ``known_line`` set, the
+        known input goes from ``known_prev`` to ``known`` over the interval (ignored otherwise).
+        The first call only initialises (z0 = f).
         """
         if not self.initialised:
             self.reset(f)
@@ -162,11 +201,16 @@ class LevantDifferentiator:
         tau = dt / m
         f0 = self._f_prev
         df = (f - f0) / m
-        if self.order == 3:
-            self._run3(f0, df, tau, m)
-        elif self.order == 2:
-            self._run2(f0, df, tau, m)
+        line = self.known_line
+        if line is None:
+            k0 = dk = 0.0
         else:
-            self._run(f0, df, tau, m)
+            k0, dk = float(known_prev), (known - known_prev) / m
+        if self.order == 3 and line in (None, 1):
+            self._run3(f0, df, tau, m, k0, dk)
+        elif self.order == 2 and line in (None, 0):
+            self._run2(f0, df, tau, m, k0, dk)
+        else:
+            self._run(f0, df, tau, m, k0, dk)
         self._f_prev = float(f)
         return self.z

@@ -112,8 +112,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"paper, slow trajectory, proposed controller: M_e = {PAPER_SLOW_MAX_DEG} deg")
     overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
     if args.scaled:
-        eta1 = cls().params["eta1"]
-        overrides = step_scaled_gains(args.step, eta1) | overrides
+        overrides = step_scaled_gains(args.step, cls(**overrides).params) | overrides
     title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
     print_table(title, cls, overrides, args.stop, args.step)
     if args.first_order:

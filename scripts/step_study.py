@@ -33,7 +33,7 @@ def make_controller(name: str, scenario: str, step: float) -> object:
     ref = SCENARIOS[scenario]
     if name in ("ARC", "RBF-SMC"):
         cls = ArcController if name == "ARC" else RbfSmcController
-        return cls(**(ref | step_scaled_gains(step, cls().params["eta1"])))
+        return cls(**(ref | step_scaled_gains(step, cls().params)))
     if name == "ESO-BC":
         return EsoBcController(**ref)
     return PidController(**ref)

@@ -1,9 +1,11 @@
 """The ARC core in closed loop with the plant core (no FMI), and its core contract.
 
 Issue 3's targets (max |e1| <= 0.03 / 0.05 deg on the smoothed plant, 0.045 / 0.08 deg with true
-friction) are NOT reached at the 1 kHz step; the assertions below are what is honestly reached,
-with a margin (docs/deviations.md, "ARC: results"). The default observers are the type-2 reading
-of (37); the first-order observers as printed are checked to stay an option.
+friction) are reached at the 1 kHz step on the fast trajectory and NOT on the slow one; the
+assertions below are the targets where they are reached and otherwise what is honestly reached,
+with a margin (docs/deviations.md, "ARC results"). The default observers are the type-2 reading
+of (37) behind the differentiators (27), (28) with their known inputs; the first-order observers
+as printed and the plain differentiators are checked to stay options.
 """
 
 from __future__ import annotations
@@ -21,12 +23,13 @@ from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
-# type-2 observers, the d1 line in the velocity form of (37) with kappa1 = 10 ms, measured over
-# 0-10 s at 1 ms (scripts/arc_study.py): 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e 0.005-0.015 deg
-# (the acceleration form, kappa 13.7 ms: 0.156 / 0.133 / 0.159 / 0.127 deg; the first-order
-# observers (37): 0.243 / 0.170 / 0.268 / 0.258 deg, mu_e 0.046-0.066 deg)
-MAX_ERROR_REACHED_DEG = 0.15
-MEAN_ERROR_REACHED_DEG = 0.02
+# the differentiators (27), (28) with their known inputs, type-2 observers, the d1 line in the
+# velocity form of (37) with kappa1 = 5 ms, measured over 0-10 s at 1 ms (scripts/arc_study.py
+# --stop 10): 0.070 / 0.054 / 0.063 / 0.047 deg, mu_e 0.003-0.007 deg (the plain differentiators
+# with kappa1 = 10 ms, the session-2 default: 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e
+# 0.005-0.015 deg; the first-order observers (37): 0.243 / 0.170 / 0.268 / 0.258 deg)
+MAX_ERROR_REACHED_DEG = 0.1
+MEAN_ERROR_REACHED_DEG = 0.01
 
 
 @pytest.fixture(
@@ -52,6 +55,8 @@ def test_closed_loop_does_not_chatter(closed_loop):
 def test_closed_loop_tracks_within_the_reached_error(closed_loop):
     scenario, c_f, record, metrics = closed_loop
     assert metrics["max_deg"] < MAX_ERROR_REACHED_DEG
+    if scenario == "fast":  # issue 3's fast targets hold at 1 kHz
+        assert metrics["max_deg"] <= TARGET_DEG[(scenario, c_f)]
     # away from the start and the velocity reversals the error is several times smaller
     assert metrics["mean_deg"] < MEAN_ERROR_REACHED_DEG
 
@@ -142,13 +147,34 @@ def test_first_order_observers_remain_an_option():
     assert metrics["max_deg"] < 0.35 and metrics["chattering_v"] <= 0.02
 
 
-def test_default_d1_observer_is_the_velocity_form():
-    """dob1_rate = 1: x2_bar' of (37) is the interval's change of x2_bar, kappa1 = 2 x 5 ms."""
-    from controller_fmu.arc_parameters import FIRST_ORDER_DOB, PRINTED_ARC
+def test_default_d1_observer_is_the_velocity_form_behind_the_known_input_differentiators():
+    """dob1_rate = 1: x2_bar' of (37) is the interval's change of x2_bar, kappa1 = 5 ms as
+    printed; (27), (28) take their known inputs. The printed gains and the previous defaults keep
+    the plain differentiators."""
+    from controller_fmu.arc_parameters import FIRST_ORDER_DOB, PLAIN_VELOCITY_FORM, PRINTED_ARC
 
     c = ArcController()
-    assert c.params["dob1_rate"] == 1 and c.params["kappa1"] == pytest.approx(0.010)
+    assert c.params["dob1_rate"] == 1 and c.params["kappa1"] == pytest.approx(0.005)
+    assert c.diff_theta.known_line == 1 and c.diff_x3.known_line == 0
     assert FIRST_ORDER_DOB["dob1_rate"] == 0 and PRINTED_ARC["dob1_rate"] == 0
+    for gains in (PRINTED_ARC, FIRST_ORDER_DOB, PLAIN_VELOCITY_FORM):
+        plain = ArcController(**gains)
+        assert plain.diff_theta.known_line is None and plain.diff_x3.known_line is None
+    assert RbfSmcController().diff_theta.known_line is None
+
+
+def test_known_input_differentiators_beat_the_plain_ones_in_closed_loop():
+    """The session-2 default (plain (27), (28), kappa1 = 10 ms) against the default, 0-3 s,
+    slow trajectory, true friction: the start break-away dominates both maxima."""
+    from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
+
+    def max_deg(**gains: float) -> float:
+        record = run_closed_loop(
+            EhssPlant(c_f=0.0), ArcController(**SCENARIOS["slow"], **gains), 3.0
+        )
+        return tracking_metrics(record["e1"], record["u"])["max_deg"]
+
+    assert max_deg() < 0.8 * max_deg(**PLAIN_VELOCITY_FORM)
 
 
 def test_desired_velocity_f1_rate_is_the_derivative_of_its_output():
@@ -189,14 +215,15 @@ CHATTERING_LIMIT_V = 0.02
 def test_the_same_law_meets_the_targets_when_the_step_allows_its_reaching_gain(
     scenario: str, c_f: float
 ) -> None:
-    """At 20 us with the step-bound gains (eta2 = 1/(4T), L T^2 fixed) the default law meets
+    """At 50 us with the step-bound gains (eta2 = 1/(4T), L T^2 fixed) the default law meets
     every target over the start and the first reversals (0-1 s; over 0-20 s as well, see
-    docs/deviations.md, "Sampling evidence"); at 1 ms it does not (the fixture above)."""
+    docs/deviations.md, "Sampling evidence"); at 1 ms it meets the fast ones (the fixture above)."""
     from controller_fmu.arc_parameters import step_scaled_gains
 
-    step = 2e-5
-    controller = ArcController(**(SCENARIOS[scenario] | step_scaled_gains(step, 1000.0)))
-    record = run_closed_loop(EhssPlant(c_f=c_f), controller, 1.0, step, record_every=50)
+    step = 5e-5
+    gains = step_scaled_gains(step, ArcController().params)
+    controller = ArcController(**(SCENARIOS[scenario] | gains))
+    record = run_closed_loop(EhssPlant(c_f=c_f), controller, 1.0, step, record_every=20)
     metrics = tracking_metrics(record["e1"], record["u"])  # on the 1 ms grid
     assert metrics["max_deg"] <= TARGET_DEG[(scenario, c_f)]
     assert metrics["chattering_v"] <= CHATTERING_LIMIT_V
@@ -219,9 +246,9 @@ def test_rbf_smc_beats_pid_at_the_step_where_its_reaching_gain_fits(
         return tracking_metrics(record["e1"], record["u"])["max_deg"]
 
     step = 1e-5
-    eta1 = RbfSmcController().params["eta1"]
     ref = SCENARIOS[scenario]
     rbf_smc_1ms = max_error(RbfSmcController(**ref), 1e-3)
     pid = max_error(PidController(**ref), step)
     assert rbf_smc_1ms > pid
-    assert max_error(RbfSmcController(**(ref | step_scaled_gains(step, eta1))), step) < pid
+    gains = step_scaled_gains(step, RbfSmcController().params)
+    assert max_error(RbfSmcController(**(ref | gains)), step) < pid
