@@ -10,10 +10,10 @@ no step-size parameter; internal sub-steps of the differentiators are the parame
 
 Order of one step at t_k with dt = t_k - t_{k-1}:
  1. x3 = D_m p_L / J (11); differentiators (27), (28) over dt -> x2_bar, x2_bar', x3_bar'; by
-    default (``diff_known_input`` = 1) with their known inputs, the parts of theta'' and x3' the
-    model already explains: x3 + f1_hat for (27) and f2_hat + g2_hat u_{k-1} + G1_hat for (28),
-    with the network outputs of step k-1 (docs/deviations.md, "Eqs. (27), (28) with their known
-    inputs");
+    default (``diff_known_input`` = 1) (27) takes the part of theta'' that is measured or
+    modelled, x3 + f1_hat (f1_hat of step k-1), as a known input (docs/deviations.md, "Eq. (27)
+    with its known input"); ``diff_known_input`` = 2 also gives (28) f2_hat + g2_hat u_{k-1} +
+    G1_hat;
  2. e1, e2 (44), s (14); activations h(x), h(O) with x = [x1, x2_bar, x3] and
     O = [x1, x2_bar, x3, u_{k-1}] (32), one vector per input set shared by its networks;
  3. network outputs (33), (39), (46) with the current weights; DOBs (37) over dt with the
@@ -102,16 +102,18 @@ class ArcController:
         self.net_G1 = RbfNetwork(n, p["gamma_G1"], p["Gamma_G1"])
         self.net_G2 = RbfNetwork(n, p["gamma_G2"], p["Gamma_G2"])
         substeps = int(p["diff_substeps"])
-        # diff_known_input: theta'' = x3 + f1_hat + (the d1 residual), x3' = f2_hat + g2_hat u +
-        # G1_hat + (the d2 residual); the known parts enter line 1 of (27) and line 0 of (28)
-        self.known_input = p["diff_known_input"] >= 0.5
+        # diff_known_input >= 1: theta'' = x3 + f1_hat + (the d1 residual), the known part on
+        # line 1 of (27); >= 2 also x3' = f2_hat + g2_hat u + G1_hat + (the d2 residual) on line 0
+        # of (28)
+        self.known_theta = p["diff_known_input"] >= 0.5
+        self.known_x3 = p["diff_known_input"] >= 1.5
         self.diff_theta = LevantDifferentiator(
             (p["zeta1"], p["zeta2"], p["zeta3"], p["zeta4"]),
             substeps,
-            1 if self.known_input else None,
+            1 if self.known_theta else None,
         )
         self.diff_x3 = LevantDifferentiator(
-            (p["xi1"], p["xi2"], p["xi3"]), substeps, 0 if self.known_input else None
+            (p["xi1"], p["xi2"], p["xi3"]), substeps, 0 if self.known_x3 else None
         )
         self.dob1_order = int(p["dob1_order"])
         self.dob1 = (
@@ -207,19 +209,24 @@ class ArcController:
         # 1. differentiators (27), (28)
         omega_prev = self.diff_theta.z[1]
         x3_prev = self.diff_x3.z[0]
-        if self.known_input:
-            f1_prev, u_held = self._f1_prev, self.u
+        # their next states estimate the unknown parts: the known parts are added back
+        if self.known_theta:
+            f1_prev = self._f1_prev
             known_acc_prev, known_acc = self._x3_prev_sample + f1_prev, x3 + f1_prev
-            known_x3_prev = self._f2_G1_prev + self._g2_model(self._p_L_prev, u_held) * u_held
-            known_x3 = self._f2_G1_prev + self._g2_model(p_L, u_held) * u_held
             z = self.diff_theta.update(theta, dt, known_acc_prev, known_acc)
-            v = self.diff_x3.update(x3, dt, known_x3_prev, known_x3)
-            # z2, v1 estimate the unknown parts; add the known parts back
-            omega_est, acc_est, x3_rate = z[1], z[2] + known_acc, v[1] + known_x3
+            omega_est, acc_est = z[1], z[2] + known_acc
         else:
             z = self.diff_theta.update(theta, dt)
+            omega_est, acc_est = z[1], z[2]
+        if self.known_x3:
+            u_held = self.u
+            known_x3_prev = self._f2_G1_prev + self._g2_model(self._p_L_prev, u_held) * u_held
+            known_x3 = self._f2_G1_prev + self._g2_model(p_L, u_held) * u_held
+            v = self.diff_x3.update(x3, dt, known_x3_prev, known_x3)
+            x3_rate = v[1] + known_x3
+        else:
             v = self.diff_x3.update(x3, dt)
-            omega_est, acc_est, x3_rate = z[1], z[2], v[1]
+            x3_rate = v[1]
         self._x3_prev_sample = x3
         self._p_L_prev = p_L
         # the velocity form of (37): the interval's change of the estimate in place of its rate

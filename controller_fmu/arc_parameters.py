@@ -12,13 +12,13 @@ from collections.abc import Mapping
 from controller_fmu.levant import LEVANT_LAMBDAS, levant_gains
 from fmu_support.params import Param, non_negative, positive
 
-# Lipschitz constant of the plain (27) (docs/deviations.md, "Differentiator gains"): the
-# sampling-error scale L T^2 of the estimated derivative at T = 1 ms is 1e-4 of the amplitude of
-# the disturbance (61) acting on it, theta'' (d1 = 1.5e3 rad/s2). Kept by the RBF-SMC and the
-# options that use (27) without its known input; (28) without it had L_X3_PLAIN by the same rule
-# (x3', d2 = 1e6 rad/s3).
+# Lipschitz constants of the plain differentiators (docs/deviations.md, "Differentiator gains"):
+# the sampling-error scale L T^2 of the estimated derivative at T = 1 ms is 1e-4 of the amplitude
+# of the disturbance (61) acting on it: theta'' (d1 = 1.5e3 rad/s2) and x3' (d2 = 1e6 rad/s3).
+# (28) is plain by default; the plain (27) is kept by the RBF-SMC and the previous defaults.
 L_THETA_PLAIN = 1.5e5  # [rad/s4], bound on |theta^(4)| for the plain (27)
-L_X3_PLAIN = 1e8  # [rad/s5], bound on |x3^(3)| for the plain (28)
+L_X3 = 1e8  # [rad/s5], bound on |x3^(3)| for (28)
+_XI = levant_gains(2, L_X3)
 
 # Type-2 observers (docs/deviations.md, "Eq. (37): type-2 observers"): the open loop of the
 # critically damped observer, (2 w s + w^2)/s^2 with w = 1/kappa, crosses 1 at
@@ -32,18 +32,21 @@ KAPPA_TYPE2 = math.sqrt(2.0 + math.sqrt(5.0)) / K_SURFACE  # 13.7 ms
 KAPPA_PRINTED = 0.005
 KAPPA1_VELOCITY = 2.0 * KAPPA_PRINTED  # 10 ms
 
-# The default (docs/deviations.md, "Eqs. (27), (28) with their known inputs"): (27) takes the
-# measured x3 + f1_hat as the known part of theta'', (28) f2_hat + g2_hat u + G1_hat as the known
-# part of x3', so that their next states estimate the residuals of (37). L then bounds the second
-# derivative of that residual, and is set so that the differentiator settles a change of the
-# residual of the size of its disturbance's bound (61) within the time constant of the observer
-# it feeds: (delta / L)^(1/2) = kappa, L = delta / kappa^2.
+# The default (docs/deviations.md, "Eq. (27) with its known input"): (27) takes the measured x3
+# plus f1_hat as the known part of theta'', so that its acceleration state estimates the d1
+# residual of (37). L then bounds the second derivative of that residual, and is set so that the
+# differentiator settles a change of the residual of the size of d1's bound (61) within the time
+# constant of the observer it feeds: (delta1 / L)^(1/2) = kappa1, L = delta1 / kappa1^2.
 D1_BOUND = 1.5e3  # [rad/s2], amplitude of d1 in (61) (Assumption 3)
-D2_BOUND = 1e6  # [rad/s3], amplitude of d2 in (61)
 L_THETA = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as printed
-L_X3 = D2_BOUND / KAPPA_TYPE2**2  # 5.3e9 rad/s5, kappa2 = 13.7 ms
 _ZETA = levant_gains(3, L_THETA)
-_XI = levant_gains(2, L_X3)
+# diff_known_input = 2 (an option): (28) with f2_hat + g2_hat u + G1_hat as its known input,
+# L by the same rule from d2's bound and kappa2
+D2_BOUND = 1e6  # [rad/s3], amplitude of d2 in (61)
+L_X3_KNOWN = D2_BOUND / KAPPA_TYPE2**2  # 5.3e9 rad/s5, kappa2 = 13.7 ms
+X3_KNOWN_INPUT: dict[str, float] = {"diff_known_input": 2} | {
+    f"xi{i + 1}": g for i, g in enumerate(levant_gains(2, L_X3_KNOWN))
+}
 
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
@@ -84,12 +87,12 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "-",
         "1",
         1,
-        "1 = the differentiators take the known part of the derivative they end on as a known "
-        "input (Levant's differentiator with a known input): (27) the acceleration x3 + f1_hat, "
-        "(28) the rate f2_hat + g2_hat u + G1_hat, so that their next states estimate the "
-        "residuals of (37); 0 = (27), (28) as printed, on theta and x3 alone",
+        "known inputs of the differentiators (Levant's differentiator with a known input): 1 = "
+        "(27) takes x3 + f1_hat as the known part of theta'', so its acceleration state "
+        "estimates the d1 residual of (37); 2 = also (28) takes f2_hat + g2_hat u + G1_hat as "
+        "the known part of x3'; 0 = (27), (28) as printed, on theta and x3 alone",
         lower=0,
-        upper=1,
+        upper=2,
         integer=True,
     ),
     Param(
@@ -325,13 +328,10 @@ PRINTED_ARC: dict[str, float] = {
     "Gamma_f1": 1e3,
 }
 
-# (27), (28) without their known inputs, with their own Lipschitz constants (the session-2
-# differentiators)
-PLAIN_DIFFERENTIATOR: dict[str, float] = (
-    {"diff_known_input": 0}
-    | {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, L_THETA_PLAIN))}
-    | {f"xi{i + 1}": g for i, g in enumerate(levant_gains(2, L_X3_PLAIN))}
-)
+# (27) without its known input, with its own Lipschitz constant (the session-2 differentiator)
+PLAIN_DIFFERENTIATOR: dict[str, float] = {"diff_known_input": 0} | {
+    f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, L_THETA_PLAIN))
+}
 
 # The session-2 default: the plain (27), the d1 line in the velocity form at kappa1 = 10 ms
 # (scripts/arc_study.py --plain)

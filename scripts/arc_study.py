@@ -11,6 +11,9 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --step 1e-4 --scaled   # gains scaled with the step
     .venv/bin/python scripts/arc_study.py --first-order  # also the first-order observers (37)
     .venv/bin/python scripts/arc_study.py --acceleration-form  # also the previous type-2 default
+    .venv/bin/python scripts/arc_study.py --plain        # also the plain (27), (28) (session 2)
+    .venv/bin/python scripts/arc_study.py --l-theta 3e7  # (27)'s gains from one Lipschitz L
+    .venv/bin/python scripts/arc_study.py --true-initial-rates  # diagnostic: the start transient
 """
 
 from __future__ import annotations
@@ -25,9 +28,11 @@ from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import (
     ACCELERATION_FORM_DOB,
     FIRST_ORDER_DOB,
+    PLAIN_VELOCITY_FORM,
     PRINTED_ARC,
     step_scaled_gains,
 )
+from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
@@ -37,12 +42,57 @@ PAPER_SLOW_MAX_DEG = 0.0148  # Section 5.2.1, the proposed controller
 TARGETS = {("slow", 100.0): 0.03, ("fast", 100.0): 0.05, ("slow", 0.0): 0.045, ("fast", 0.0): 0.08}
 
 
-def run_case(cls: type, scenario: str, c_f: float, stop: float, step: float, gains: dict) -> dict:
-    """One closed-loop run; returns the metrics plus the largest unclipped controller output."""
+class TrueInitialRates:
+    """Diagnostic, not in the product: the ARC core whose observers (37) and differentiators
+    (27), (28) start with the true initial rates of the disturbances (61), d1'(0) and d2'(0)
+    (the values start at their true 0). The rest of the start error is then not the rate states'
+    transient (docs/deviations.md, "Where the remaining maximum comes from")."""
+
+    def __init__(self, controller: ArcController, plant: EhssPlant) -> None:
+        self.controller = controller
+        p = plant.params
+        self.rates = (p["d1_amplitude"] * p["d_frequency"], p["d2_amplitude"] * p["d_frequency"])
+        self.first = True
+
+    def step(self, t: float, theta: float, p_L: float) -> float:
+        c = self.controller
+        u = c.step(t, theta, p_L)
+        if self.first:  # the first call initialises the states; then set the rate states
+            self.first = False
+            rate1, rate2 = self.rates
+            c.dob1.q, c.dob2.q = rate1, rate2
+            if c.known_theta:  # its top state estimates the d1 residual's rate
+                c.diff_theta.z[3] = rate1
+            if c.known_x3:
+                c.diff_x3.z[2] = rate2
+        return u
+
+    def diagnostics(self) -> dict[str, float]:
+        return self.controller.diagnostics()
+
+
+def run_case(
+    cls: type,
+    scenario: str,
+    c_f: float,
+    stop: float,
+    step: float,
+    gains: dict,
+    true_initial_rates: bool = False,
+) -> dict:
+    """One closed-loop run; returns the metrics plus the largest unclipped controller output and
+    the largest |e1| [deg] over the start (0-0.5 s) and after it."""
+    plant = EhssPlant(c_f=c_f)
     controller = cls(**(SCENARIOS[scenario] | gains))
-    record = run_closed_loop(EhssPlant(c_f=c_f), controller, stop, step)
+    if true_initial_rates:
+        controller = TrueInitialRates(controller, plant)
+    record = run_closed_loop(plant, controller, stop, step)
     metrics = tracking_metrics(record["e1"], record["u"])
     metrics["max_abs_u_unsat"] = float(np.max(np.abs(record["u_unsat"])))
+    start = record["time"] < 0.5
+    e1_deg = np.degrees(np.abs(record["e1"]))
+    metrics["start_deg"] = float(e1_deg[start].max())
+    metrics["after_start_deg"] = float(e1_deg[~start].max()) if (~start).any() else 0.0
     return metrics
 
 
@@ -59,18 +109,21 @@ def step_cost(cls: type, gains: dict, n: int = 5000) -> tuple[float, float]:
     return statistics.median(costs), costs[int(0.99 * (len(costs) - 1))]
 
 
-def print_table(title: str, cls: type, gains: dict, stop: float, step: float) -> None:
+def print_table(
+    title: str, cls: type, gains: dict, stop: float, step: float, true_initial_rates: bool = False
+) -> None:
     print(f"\n{title} (0-{stop:g} s, step {step * 1e3:g} ms)")
     header = (
         f"{'case':<14}{'M_e deg':>9}{'mu_e deg':>10}{'sigma_e':>9}{'max|u| V':>10}"
         f"{'|u|unsat':>10}{'mean|du|':>10}{'chatter V':>11}{'target':>8}"
+        f"{'0-0.5 s':>9}{'after':>8}"
     )
     print(header)
     for scenario in ("slow", "fast"):
         for c_f in (0.0, 100.0):
             label = scenario + " c_f=" + format(c_f, "g")
             try:
-                m = run_case(cls, scenario, c_f, stop, step, gains)
+                m = run_case(cls, scenario, c_f, stop, step, gains, true_initial_rates)
             except FloatingPointError as exc:  # the plant integrator gives up under chattering
                 print(f"{label:<14}failed: {exc}", flush=True)
                 continue
@@ -78,7 +131,8 @@ def print_table(title: str, cls: type, gains: dict, stop: float, step: float) ->
                 f"{label:<14}{m['max_deg']:>9.4f}"
                 f"{m['mean_deg']:>10.4f}{m['std_deg']:>9.4f}{m['max_abs_u']:>10.3f}"
                 f"{m['max_abs_u_unsat']:>10.3g}{m['mean_abs_du']:>10.4f}"
-                f"{m['chattering_v']:>11.4f}{TARGETS[(scenario, c_f)]:>8.3f}",
+                f"{m['chattering_v']:>11.4f}{TARGETS[(scenario, c_f)]:>8.3f}"
+                f"{m['start_deg']:>9.4f}{m['after_start_deg']:>8.4f}",
                 flush=True,
             )
 
@@ -104,6 +158,22 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="also the type-2 observers with the acceleration estimate in (37), kappa 13.7 ms",
     )
+    parser.add_argument(
+        "--plain",
+        action="store_true",
+        help="also the plain differentiators (27), (28) with kappa1 10 ms (the session-2 default)",
+    )
+    parser.add_argument(
+        "--l-theta", type=float, metavar="L", help="(27)'s gains from one Lipschitz L [rad/s4]"
+    )
+    parser.add_argument(
+        "--l-x3", type=float, metavar="L", help="(28)'s gains from one Lipschitz L [rad/s5]"
+    )
+    parser.add_argument(
+        "--true-initial-rates",
+        action="store_true",
+        help="diagnostic: start the rate states at the true d1'(0), d2'(0) of (61)",
+    )
     parser.add_argument("--no-printed", action="store_true", help="skip the printed-gains table")
     parser.add_argument("--no-cost", action="store_true", help="skip the step-cost measurement")
     args = parser.parse_args(argv)
@@ -111,10 +181,19 @@ def main(argv: list[str] | None = None) -> None:
     name = "RBF-SMC" if args.rbf_smc else "ARC"
     print(f"paper, slow trajectory, proposed controller: M_e = {PAPER_SLOW_MAX_DEG} deg")
     overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    if args.l_theta:
+        overrides |= {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, args.l_theta))}
+    if args.l_x3:
+        overrides |= {f"xi{i + 1}": g for i, g in enumerate(levant_gains(2, args.l_x3))}
     if args.scaled:
         overrides = step_scaled_gains(args.step, cls(**overrides).params) | overrides
     title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
-    print_table(title, cls, overrides, args.stop, args.step)
+    if args.true_initial_rates:
+        title += ", true initial rates of d1, d2 (diagnostic)"
+    print_table(title, cls, overrides, args.stop, args.step, args.true_initial_rates)
+    if args.plain:
+        title = f"{name}, the plain differentiators (27), (28), kappa1 10 ms (session 2)"
+        print_table(title, cls, overrides | PLAIN_VELOCITY_FORM, args.stop, args.step)
     if args.first_order:
         title = f"{name}, final gains with the first-order observers (37)"
         print_table(title, cls, overrides | FIRST_ORDER_DOB, args.stop, args.step)

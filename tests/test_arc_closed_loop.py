@@ -147,15 +147,22 @@ def test_first_order_observers_remain_an_option():
     assert metrics["max_deg"] < 0.35 and metrics["chattering_v"] <= 0.02
 
 
-def test_default_d1_observer_is_the_velocity_form_behind_the_known_input_differentiators():
+def test_default_d1_observer_is_the_velocity_form_behind_the_known_input_differentiator():
     """dob1_rate = 1: x2_bar' of (37) is the interval's change of x2_bar, kappa1 = 5 ms as
-    printed; (27), (28) take their known inputs. The printed gains and the previous defaults keep
-    the plain differentiators."""
-    from controller_fmu.arc_parameters import FIRST_ORDER_DOB, PLAIN_VELOCITY_FORM, PRINTED_ARC
+    printed; (27) takes its known input, (28) only with diff_known_input = 2. The printed gains
+    and the previous defaults keep the plain differentiators."""
+    from controller_fmu.arc_parameters import (
+        FIRST_ORDER_DOB,
+        PLAIN_VELOCITY_FORM,
+        PRINTED_ARC,
+        X3_KNOWN_INPUT,
+    )
 
     c = ArcController()
     assert c.params["dob1_rate"] == 1 and c.params["kappa1"] == pytest.approx(0.005)
-    assert c.diff_theta.known_line == 1 and c.diff_x3.known_line == 0
+    assert c.diff_theta.known_line == 1 and c.diff_x3.known_line is None
+    both = ArcController(**X3_KNOWN_INPUT)
+    assert both.diff_theta.known_line == 1 and both.diff_x3.known_line == 0
     assert FIRST_ORDER_DOB["dob1_rate"] == 0 and PRINTED_ARC["dob1_rate"] == 0
     for gains in (PRINTED_ARC, FIRST_ORDER_DOB, PLAIN_VELOCITY_FORM):
         plain = ArcController(**gains)

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
 from ehss.master import simulate_ssp
 from ehss.results import loop_metrics
 
@@ -21,8 +22,19 @@ def packages(fmu_dir: Path) -> Path:
     return fmu_dir
 
 
-def run(packages: Path, loop: str, order: str, compensate: int | None) -> dict[str, float]:
-    overrides = {} if compensate is None else {"ctrl": {"delay_compensation": compensate}}
+# The ARC with the plain differentiator (27) (diff_known_input = 0, the session-2 estimator): the
+# configuration docs/hosts.md gives for Jacobi hosts that want the compensated loop at its
+# Gauss-Seidel figures. The default's sharper estimator loses more to the predictor's errors.
+PLAIN_ARC = {"arc": PLAIN_VELOCITY_FORM}
+
+
+def run(
+    packages: Path, loop: str, order: str, compensate: int | None, ctrl: dict | None = None
+) -> dict[str, float]:
+    settings = dict(ctrl or {})
+    if compensate is not None:
+        settings["delay_compensation"] = compensate
+    overrides = {"ctrl": settings} if settings else {}
     result = simulate_ssp(
         packages / f"{loop}_slow.ssp", stop=STOP, order=order, overrides=overrides, quiet=True
     )
@@ -40,9 +52,10 @@ def test_off_by_default(packages: Path) -> None:
 def test_the_learned_predictor_brings_every_jacobi_loop_back_to_its_gauss_seidel_errors(
     packages: Path, loop: str
 ) -> None:
-    gs = run(packages, loop, "gs", None)
-    jacobi = run(packages, loop, "jacobi", None)
-    compensated = run(packages, loop, "jacobi", 1)
+    ctrl = PLAIN_ARC.get(loop)
+    gs = run(packages, loop, "gs", None, ctrl)
+    jacobi = run(packages, loop, "jacobi", None, ctrl)
+    compensated = run(packages, loop, "jacobi", 1, ctrl)
     # measured over these 4 s: within 4 % (ESO-BC M_e; the others within 1 %)
     for name in ("max_deg", "mean_deg", "std_deg"):
         assert abs(compensated[name] / gs[name] - 1.0) < 0.10, name
@@ -51,10 +64,31 @@ def test_the_learned_predictor_brings_every_jacobi_loop_back_to_its_gauss_seidel
     assert compensated["chattering_v"] < 2.5 * gs["chattering_v"]
 
 
-def test_the_arc_model_prediction_removes_the_delay_chattering(packages: Path) -> None:
+def test_the_default_arc_keeps_most_of_its_gain_through_the_learned_predictor(
+    packages: Path,
+) -> None:
+    """The default ARC ((27) with its known input) in a Jacobi loop: without compensation its
+    faster loop has no margin for the delay (degrees, volts); with delay_compensation = 1 it is
+    within a factor 2 of its Gauss-Seidel figures (1.9x M_e here; docs/hosts.md) and still below
+    the plain-estimator ARC, compensated or not."""
     gs = run(packages, "arc", "gs", None)
     jacobi = run(packages, "arc", "jacobi", None)
-    compensated = run(packages, "arc", "jacobi", 2)
+    compensated = run(packages, "arc", "jacobi", 1)
+    plain = run(packages, "arc", "jacobi", 1, PLAIN_ARC["arc"])
+    assert jacobi["max_deg"] > 20.0 * gs["max_deg"] and jacobi["chattering_v"] > 1.0
+    for name in ("max_deg", "mean_deg", "std_deg"):
+        assert compensated[name] < 2.0 * gs[name], name
+        assert compensated[name] < plain[name], name
+    assert compensated["chattering_v"] < 0.05 * jacobi["chattering_v"]
+
+
+def test_the_arc_model_prediction_removes_the_delay_chattering(packages: Path) -> None:
+    """delay_compensation = 2 with the plain estimator (with the default one it locks into the
+    stick-slip cycle on this true-friction plant: docs/hosts.md)."""
+    ctrl = PLAIN_ARC["arc"]
+    gs = run(packages, "arc", "gs", None, ctrl)
+    jacobi = run(packages, "arc", "jacobi", None, ctrl)
+    compensated = run(packages, "arc", "jacobi", 2, ctrl)
     assert jacobi["max_deg"] > 1.2 * gs["max_deg"]  # the delay costs the ARC
     # the start (the first break-away from stiction) is 12 % above Gauss-Seidel (docs/hosts.md)
     assert abs(compensated["max_deg"] / gs["max_deg"] - 1.0) < 0.15

@@ -10,7 +10,7 @@ import math
 import pytest
 
 from controller_fmu.arc_parameters import L_THETA_PLAIN as L_THETA
-from controller_fmu.arc_parameters import L_X3_PLAIN as L_X3
+from controller_fmu.arc_parameters import L_X3
 from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
 from controller_fmu.levant import LevantDifferentiator, levant_gains
 

@@ -8,8 +8,7 @@ import pytest
 
 from controller_fmu.arc_parameters import L_THETA as L_THETA_KNOWN
 from controller_fmu.arc_parameters import L_THETA_PLAIN as L_THETA
-from controller_fmu.arc_parameters import L_X3 as L_X3_KNOWN
-from controller_fmu.arc_parameters import L_X3_PLAIN as L_X3
+from controller_fmu.arc_parameters import L_X3, L_X3_KNOWN
 from controller_fmu.levant import LevantDifferentiator, levant_gains
 from controller_fmu.trajectories import SCENARIOS, Reference
 
