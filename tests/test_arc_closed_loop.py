@@ -23,12 +23,12 @@ from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
-# the differentiators (27), (28) with their known inputs, type-2 observers, the d1 line in the
-# velocity form of (37) with kappa1 = 5 ms, measured over 0-10 s at 1 ms (scripts/arc_study.py
-# --stop 10): 0.070 / 0.054 / 0.063 / 0.047 deg, mu_e 0.003-0.007 deg (the plain differentiators
-# with kappa1 = 10 ms, the session-2 default: 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e
-# 0.005-0.015 deg; the first-order observers (37): 0.243 / 0.170 / 0.268 / 0.258 deg)
-MAX_ERROR_REACHED_DEG = 0.1
+# (27) with its known input, type-2 observers, the d1 line in the velocity form of (37) with
+# kappa1 = 5 ms, measured over 0-10 s at 1 ms (scripts/arc_study.py --stop 10): 0.0396 / 0.0490 /
+# 0.0531 / 0.0413 deg, mu_e 0.0021-0.0051 deg (the plain (27) with kappa1 = 10 ms, the session-2
+# default: 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e 0.005-0.015 deg; the first-order observers
+# (37): 0.243 / 0.170 / 0.268 / 0.258 deg)
+MAX_ERROR_REACHED_DEG = 0.07
 MEAN_ERROR_REACHED_DEG = 0.01
 
 
@@ -170,9 +170,9 @@ def test_default_d1_observer_is_the_velocity_form_behind_the_known_input_differe
     assert RbfSmcController().diff_theta.known_line is None
 
 
-def test_known_input_differentiators_beat_the_plain_ones_in_closed_loop():
-    """The session-2 default (plain (27), (28), kappa1 = 10 ms) against the default, 0-3 s,
-    slow trajectory, true friction: the start break-away dominates both maxima."""
+def test_the_known_input_differentiator_beats_the_plain_one_in_closed_loop():
+    """The session-2 default (the plain (27), kappa1 = 10 ms) against the default, 0-3 s, slow
+    trajectory, true friction (measured 0.040 against 0.107 deg)."""
     from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
 
     def max_deg(**gains: float) -> float:
@@ -181,7 +181,7 @@ def test_known_input_differentiators_beat_the_plain_ones_in_closed_loop():
         )
         return tracking_metrics(record["e1"], record["u"])["max_deg"]
 
-    assert max_deg() < 0.8 * max_deg(**PLAIN_VELOCITY_FORM)
+    assert max_deg() < 0.6 * max_deg(**PLAIN_VELOCITY_FORM)
 
 
 def test_desired_velocity_f1_rate_is_the_derivative_of_its_output():
