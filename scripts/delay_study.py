@@ -18,6 +18,7 @@ term, the oil spring p_L'' = -(4 beta_e D_m / V_t) theta''.
     .venv/bin/python scripts/delay_study.py eso_bc taylor eso-model eso-state eso-held-u eso-law
     .venv/bin/python scripts/delay_study.py pid taylor extrapolate
     .venv/bin/python scripts/delay_study.py arc gs arx model --metrics
+    .venv/bin/python scripts/delay_study.py arc_plain gs none arx model --metrics  # session 3's ARC
     .venv/bin/python scripts/delay_study.py arc model taylor held-u held-u-only
     .venv/bin/python scripts/delay_study.py eso_bc held-u-only preview
 """
@@ -33,6 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from controller_fmu.arc import ArcController, RbfSmcController
+from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
 from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
@@ -43,8 +45,16 @@ from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
 
 H = 1e-3
-CORES = {
+
+
+def plain_arc(**parameters: float) -> ArcController:
+    """The ARC with the plain differentiator (27), kappa1 = 10 ms (the default until session 4)."""
+    return ArcController(**(parameters | PLAIN_VELOCITY_FORM))
+
+
+CORES: dict[str, Callable[..., Any]] = {
     "arc": ArcController,
+    "arc_plain": plain_arc,
     "rbf_smc": RbfSmcController,
     "eso_bc": EsoBcController,
     "pid": PidController,
