@@ -338,9 +338,8 @@ PLAIN_DIFFERENTIATOR: dict[str, float] = {"diff_known_input": 0} | {
 PLAIN_VELOCITY_FORM: dict[str, float] = PLAIN_DIFFERENTIATOR | {"kappa1": KAPPA1_VELOCITY}
 
 # Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers. It keeps
-# the plain differentiators (27), (28): their known inputs are the observers' model (x3 + f1_hat,
-# f2_hat + g2_hat u + G1_hat), and the RBF-SMC has no observers (kappa1 matters only to the
-# observers its delay compensation runs beside it).
+# the plain (27): the known input x3 + f1_hat is the d1 observer's model, and the RBF-SMC has no
+# observers (kappa1 matters only to the observers its delay compensation runs beside it).
 RBF_SMC: dict[str, float] = PLAIN_VELOCITY_FORM | {
     "use_dob": 0,
     "eta1": 1500.0,

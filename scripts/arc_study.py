@@ -11,7 +11,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --step 1e-4 --scaled   # gains scaled with the step
     .venv/bin/python scripts/arc_study.py --first-order  # also the first-order observers (37)
     .venv/bin/python scripts/arc_study.py --acceleration-form  # also the previous type-2 default
-    .venv/bin/python scripts/arc_study.py --plain        # also the plain (27), (28) (session 2)
+    .venv/bin/python scripts/arc_study.py --plain        # also the plain (27) (session 2)
     .venv/bin/python scripts/arc_study.py --l-theta 3e7  # (27)'s gains from one Lipschitz L
     .venv/bin/python scripts/arc_study.py --true-initial-rates  # diagnostic: the start transient
 """
@@ -161,7 +161,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--plain",
         action="store_true",
-        help="also the plain differentiators (27), (28) with kappa1 10 ms (the session-2 default)",
+        help="also the plain differentiator (27) with kappa1 10 ms (the session-2 default)",
     )
     parser.add_argument(
         "--l-theta", type=float, metavar="L", help="(27)'s gains from one Lipschitz L [rad/s4]"
@@ -192,7 +192,7 @@ def main(argv: list[str] | None = None) -> None:
         title += ", true initial rates of d1, d2 (diagnostic)"
     print_table(title, cls, overrides, args.stop, args.step, args.true_initial_rates)
     if args.plain:
-        title = f"{name}, the plain differentiators (27), (28), kappa1 10 ms (session 2)"
+        title = f"{name}, the plain differentiator (27), kappa1 10 ms (session 2)"
         print_table(title, cls, overrides | PLAIN_VELOCITY_FORM, args.stop, args.step)
     if args.first_order:
         title = f"{name}, final gains with the first-order observers (37)"
