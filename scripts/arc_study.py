@@ -14,6 +14,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --plain        # also the plain (27) (session 2)
     .venv/bin/python scripts/arc_study.py --l-theta 3e7  # (27)'s gains from one Lipschitz L
     .venv/bin/python scripts/arc_study.py --true-initial-rates  # diagnostic: the start transient
+    .venv/bin/python scripts/arc_study.py --true-initial-rates d2  # only d2'(0), the cause
 """
 
 from __future__ import annotations
@@ -39,19 +40,25 @@ from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
 PAPER_SLOW_MAX_DEG = 0.0148  # Section 5.2.1, the proposed controller
+RATE_CHOICES = ("both", "d1", "d2")  # --true-initial-rates
 TARGETS = {("slow", 100.0): 0.03, ("fast", 100.0): 0.05, ("slow", 0.0): 0.045, ("fast", 0.0): 0.08}
 
 
 class TrueInitialRates:
     """Diagnostic, not in the product: the ARC core whose observers (37) and differentiators
     (27), (28) start with the true initial rates of the disturbances (61), d1'(0) and d2'(0)
-    (the values start at their true 0). The rest of the start error is then not the rate states'
-    transient (docs/deviations.md, "Where the remaining maximum comes from")."""
+    (the values start at their true 0), or only those of one disturbance (``which`` "d1" or
+    "d2"). The rest of the start error is then not the rate states' transient
+    (docs/deviations.md, "Where the remaining maximum comes from")."""
 
-    def __init__(self, controller: ArcController, plant: EhssPlant) -> None:
+    def __init__(self, controller: ArcController, plant: EhssPlant, which: str = "both") -> None:
+        if which not in RATE_CHOICES:
+            raise ValueError(f"which must be one of {RATE_CHOICES}, not {which!r}")
         self.controller = controller
         p = plant.params
-        self.rates = (p["d1_amplitude"] * p["d_frequency"], p["d2_amplitude"] * p["d_frequency"])
+        rate1 = p["d1_amplitude"] * p["d_frequency"] if which != "d2" else 0.0
+        rate2 = p["d2_amplitude"] * p["d_frequency"] if which != "d1" else 0.0
+        self.rates = (rate1, rate2)
         self.first = True
 
     def step(self, t: float, theta: float, p_L: float) -> float:
@@ -78,14 +85,15 @@ def run_case(
     stop: float,
     step: float,
     gains: dict,
-    true_initial_rates: bool = False,
+    true_initial_rates: str = "",
 ) -> dict:
     """One closed-loop run; returns the metrics plus the largest unclipped controller output and
-    the largest |e1| [deg] over the start (0-0.5 s) and after it."""
+    the largest |e1| [deg] over the start (0-0.5 s) and after it. ``true_initial_rates`` "both",
+    "d1" or "d2" wraps the core in the diagnostic ``TrueInitialRates``; "" runs it as it is."""
     plant = EhssPlant(c_f=c_f)
     controller = cls(**(SCENARIOS[scenario] | gains))
     if true_initial_rates:
-        controller = TrueInitialRates(controller, plant)
+        controller = TrueInitialRates(controller, plant, true_initial_rates)
     record = run_closed_loop(plant, controller, stop, step)
     metrics = tracking_metrics(record["e1"], record["u"])
     metrics["max_abs_u_unsat"] = float(np.max(np.abs(record["u_unsat"])))
@@ -110,7 +118,7 @@ def step_cost(cls: type, gains: dict, n: int = 5000) -> tuple[float, float]:
 
 
 def print_table(
-    title: str, cls: type, gains: dict, stop: float, step: float, true_initial_rates: bool = False
+    title: str, cls: type, gains: dict, stop: float, step: float, true_initial_rates: str = ""
 ) -> None:
     print(f"\n{title} (0-{stop:g} s, step {step * 1e3:g} ms)")
     header = (
@@ -171,8 +179,12 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument(
         "--true-initial-rates",
-        action="store_true",
-        help="diagnostic: start the rate states at the true d1'(0), d2'(0) of (61)",
+        nargs="?",
+        const="both",
+        default="",
+        choices=RATE_CHOICES,
+        help="diagnostic: start the rate states at the true d1'(0), d2'(0) of (61), or those of "
+        "d1 or d2 alone",
     )
     parser.add_argument("--no-printed", action="store_true", help="skip the printed-gains table")
     parser.add_argument("--no-cost", action="store_true", help="skip the step-cost measurement")
@@ -189,7 +201,8 @@ def main(argv: list[str] | None = None) -> None:
         overrides = step_scaled_gains(args.step, cls(**overrides).params) | overrides
     title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
     if args.true_initial_rates:
-        title += ", true initial rates of d1, d2 (diagnostic)"
+        rates = "d1, d2" if args.true_initial_rates == "both" else args.true_initial_rates
+        title += f", true initial rates of {rates} (diagnostic)"
     print_table(title, cls, overrides, args.stop, args.step, args.true_initial_rates)
     if args.plain:
         title = f"{name}, the plain differentiator (27), kappa1 10 ms (session 2)"

@@ -1,9 +1,10 @@
 """The ARC core in closed loop with the plant core (no FMI), and its core contract.
 
 Issue 3's targets (max |e1| <= 0.03 / 0.05 deg on the smoothed plant, 0.045 / 0.08 deg with true
-friction) are reached at the 1 kHz step on the fast trajectory and NOT on the slow one; the
-assertions below are the targets where they are reached and otherwise what is honestly reached,
-with a margin (docs/deviations.md, "ARC results"). The default observers are the type-2 reading
+friction) are reached at the 1 kHz step on three cases and NOT on slow c_f = 100, whose miss is
+the start (the d2 observer's rate state meeting the onset of (61)); the assertions below are the
+targets where they are reached and otherwise what is honestly reached, with a margin
+(docs/deviations.md, "ARC results"). The default observers are the type-2 reading
 of (37) behind the differentiators (27), (28) with their known inputs; the first-order observers
 as printed and the plain differentiators are checked to stay options.
 """
@@ -29,6 +30,7 @@ from plant_fmu.model import EhssPlant
 # default: 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e 0.005-0.015 deg; the first-order observers
 # (37): 0.243 / 0.170 / 0.268 / 0.258 deg)
 MAX_ERROR_REACHED_DEG = 0.07
+START_S = 0.5  # the start transient's span in docs/deviations.md
 MEAN_ERROR_REACHED_DEG = 0.01
 
 
@@ -55,8 +57,11 @@ def test_closed_loop_does_not_chatter(closed_loop):
 def test_closed_loop_tracks_within_the_reached_error(closed_loop):
     scenario, c_f, record, metrics = closed_loop
     assert metrics["max_deg"] < MAX_ERROR_REACHED_DEG
-    if scenario == "fast":  # issue 3's fast targets hold at 1 kHz
+    if (scenario, c_f) != ("slow", 100.0):  # three of issue 3's targets hold at 1 kHz
         assert metrics["max_deg"] <= TARGET_DEG[(scenario, c_f)]
+    else:  # the fourth after the start (0-0.5 s); test_the_slow_smoothed_miss_is_the_d2_onset
+        after_start = record["time"] >= START_S
+        assert np.degrees(np.max(np.abs(record["e1"][after_start]))) <= TARGET_DEG[(scenario, c_f)]
     # away from the start and the velocity reversals the error is several times smaller
     assert metrics["mean_deg"] < MEAN_ERROR_REACHED_DEG
 
@@ -218,13 +223,39 @@ TARGET_DEG = {
 CHATTERING_LIMIT_V = 0.02
 
 
+def test_the_slow_smoothed_miss_is_the_d2_onset() -> None:
+    """The start error of slow c_f = 100 at 1 ms (0.049 deg, above its 0.03 target) is the d2
+    observer's rate state q2 starting at 0 while d2 = delta2 sin(omega_d t) of (61) starts with the
+    slope delta2 omega_d: with q2 set to that slope after the first step (a diagnostic, no
+    controller knows it) the start error is below the target and less than half the default's."""
+
+    class StartsAtTheTrueRate(ArcController):
+        def step(self, t: float, theta: float, p_L: float) -> float:
+            first = self.t_prev is None
+            u = super().step(t, theta, p_L)
+            if first:  # the first call initialises the states; then set q2
+                self.dob2.q = d2_rate
+            return u
+
+    p = EhssPlant(c_f=100.0).params
+    d2_rate = p["d2_amplitude"] * p["d_frequency"]
+    errors = {}
+    for cls in (ArcController, StartsAtTheTrueRate):
+        record = run_closed_loop(EhssPlant(c_f=100.0), cls(**SCENARIOS["slow"]), START_S)
+        errors[cls] = float(np.degrees(np.max(np.abs(record["e1"]))))
+    target = TARGET_DEG[("slow", 100.0)]
+    assert errors[ArcController] > target
+    assert errors[StartsAtTheTrueRate] <= target
+    assert errors[StartsAtTheTrueRate] < 0.5 * errors[ArcController]
+
+
 @pytest.mark.parametrize(("scenario", "c_f"), sorted(TARGET_DEG))
 def test_the_same_law_meets_the_targets_when_the_step_allows_its_reaching_gain(
     scenario: str, c_f: float
 ) -> None:
     """At 50 us with the step-bound gains (eta2 = 1/(4T), L T^2 fixed) the default law meets
     every target over the start and the first reversals (0-1 s; over 0-20 s as well, see
-    docs/deviations.md, "Sampling evidence"); at 1 ms it meets the fast ones (the fixture above)."""
+    docs/deviations.md, "Sampling evidence"); at 1 ms it meets three of them (the fixture above)."""
     from controller_fmu.arc_parameters import step_scaled_gains
 
     step = 5e-5
