@@ -25,3 +25,20 @@ def tracking_metrics(e1_rad: np.ndarray, u: np.ndarray) -> dict[str, float]:
         "mean_abs_du": float(np.mean(np.abs(np.diff(u)))) if u.size > 1 else 0.0,
         "chattering_v": float(np.mean(np.abs(np.diff(u, 2)))) if u.size > 2 else 0.0,
     }
+
+
+START_S = 0.5  # the start transient's span [s]: the disturbances' onset and the first break-away
+
+
+def start_and_after_max_deg(
+    time: np.ndarray, e1_rad: np.ndarray, start: float = START_S
+) -> tuple[float, float]:
+    """max |e1| [deg] over [0, start) and over [start, end] (0 where a span has no sample): the
+    start transient apart from the reversals (docs/deviations.md, "Where the remaining maximum
+    comes from")."""
+    err = np.abs(np.asarray(e1_rad, dtype=float)) * (180.0 / math.pi)
+    early = np.asarray(time, dtype=float) < start
+    return (
+        float(err[early].max()) if early.any() else 0.0,
+        float(err[~early].max()) if (~early).any() else 0.0,
+    )

@@ -15,6 +15,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --l-theta 3e7  # (27)'s gains from one Lipschitz L
     .venv/bin/python scripts/arc_study.py --true-initial-rates  # diagnostic: the start transient
     .venv/bin/python scripts/arc_study.py --true-initial-rates d2  # only d2'(0), the cause
+    .venv/bin/python scripts/arc_study.py --trace slow 100  # the first 0.2 s of one case
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from controller_fmu.arc_parameters import (
 )
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
+from ehss.metrics import start_and_after_max_deg, tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
@@ -97,11 +98,31 @@ def run_case(
     record = run_closed_loop(plant, controller, stop, step)
     metrics = tracking_metrics(record["e1"], record["u"])
     metrics["max_abs_u_unsat"] = float(np.max(np.abs(record["u_unsat"])))
-    start = record["time"] < 0.5
-    e1_deg = np.degrees(np.abs(record["e1"]))
-    metrics["start_deg"] = float(e1_deg[start].max())
-    metrics["after_start_deg"] = float(e1_deg[~start].max()) if (~start).any() else 0.0
+    metrics["start_deg"], metrics["after_start_deg"] = start_and_after_max_deg(
+        record["time"], record["e1"]
+    )
     return metrics
+
+
+def print_trace(scenario: str, c_f: float, gains: dict, step: float, stop: float = 0.2) -> None:
+    """The start of one case, every 4 ms: e1, the plant's omega, sigma, and d2 - d2_hat (the
+    injected d2 of (61) minus the d2 observer's estimate, which also carries the networks'
+    misfit)."""
+    plant = EhssPlant(c_f=c_f)
+    record = run_closed_loop(plant, ArcController(**(SCENARIOS[scenario] | gains)), stop, step)
+    print(f"\nstart of {scenario} c_f={c_f:g} (every 4 ms)")
+    print(f"{'t s':>7}{'e1 deg':>10}{'omega rad/s':>13}{'sigma':>10}{'d2 - d2_hat':>13}")
+    every = max(1, round(4e-3 / step))
+    columns = ("time", "e1", "omega", "sigma", "d2_hat")
+    for t, e1, omega, sigma, d2_hat in zip(*(record[c][::every] for c in columns), strict=True):
+        d2 = plant.disturbances(float(t))[1]
+        print(f"{t:7.3f}{np.degrees(e1):+10.4f}{omega:+13.4f}{sigma:+10.1f}{d2 - d2_hat:13.0f}")
+    e1_deg = np.degrees(np.abs(record["e1"]))
+    k = int(np.argmax(e1_deg))
+    print(
+        f"max |e1| {e1_deg[k]:.4f} deg at t = {record['time'][k]:.3f} s; max |sigma| "
+        f"{np.max(np.abs(record['sigma'])):.1f}; min omega {np.min(record['omega']):+.4f} rad/s"
+    )
 
 
 def step_cost(cls: type, gains: dict, n: int = 5000) -> tuple[float, float]:
@@ -186,6 +207,12 @@ def main(argv: list[str] | None = None) -> None:
         help="diagnostic: start the rate states at the true d1'(0), d2'(0) of (61), or those of "
         "d1 or d2 alone",
     )
+    parser.add_argument(
+        "--trace",
+        nargs=2,
+        metavar=("SCENARIO", "C_F"),
+        help="print the first 0.2 s of one case (slow|fast, 0|100) and stop",
+    )
     parser.add_argument("--no-printed", action="store_true", help="skip the printed-gains table")
     parser.add_argument("--no-cost", action="store_true", help="skip the step-cost measurement")
     args = parser.parse_args(argv)
@@ -199,6 +226,16 @@ def main(argv: list[str] | None = None) -> None:
         overrides |= {f"xi{i + 1}": g for i, g in enumerate(levant_gains(2, args.l_x3))}
     if args.scaled:
         overrides = step_scaled_gains(args.step, cls(**overrides).params) | overrides
+    if args.trace:
+        scenario, c_f = args.trace
+        if scenario not in SCENARIOS:
+            parser.error(f"--trace: scenario must be one of {sorted(SCENARIOS)}, not {scenario!r}")
+        try:
+            c_f_value = float(c_f)
+        except ValueError:
+            parser.error(f"--trace: C_F must be a number, not {c_f!r}")
+        print_trace(scenario, c_f_value, overrides, args.step)
+        return
     title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
     if args.true_initial_rates:
         rates = "d1, d2" if args.true_initial_rates == "both" else args.true_initial_rates

@@ -2,7 +2,8 @@
 
 For both trajectories (65)-(66), 0-20 s, on the true-friction plant (c_f = 0) and the smoothed
 one (c_f = 100), at the 1 ms communication step: M_e, mu_e, sigma_e (deg), max |u|, mean |du|
-and the chattering index of each core in closed loop with the plant core (Gauss-Seidel). Where
+and the chattering index of each core in closed loop with the plant core (Gauss-Seidel), and M_e
+over the start (0-0.5 s) and after it. Where
 an issue-4 target is missed at 1 ms, the same run at 0.5 ms and 0.1 ms (metrics taken on the
 1 ms grid, so the chattering index stays comparable). Then each core's step cost.
 
@@ -20,7 +21,7 @@ from concurrent.futures import ProcessPoolExecutor
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
+from ehss.metrics import START_S, start_and_after_max_deg, tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
@@ -39,7 +40,11 @@ def run(case: tuple[str, str, float, float, float]) -> tuple[tuple, dict[str, fl
     controller = CONTROLLERS[name](**SCENARIOS[scenario])
     rec = run_closed_loop(EhssPlant(c_f=c_f), controller, stop_time, step=step)
     every = max(1, round(1e-3 / step))
-    return case, tracking_metrics(rec["e1"][::every], rec["u"][::every])
+    metrics = tracking_metrics(rec["e1"][::every], rec["u"][::every])
+    metrics["start_deg"], metrics["after_start_deg"] = start_and_after_max_deg(
+        rec["time"], rec["e1"]
+    )
+    return case, metrics
 
 
 def misses(name: str, scenario: str, c_f: float, m: dict[str, float]) -> list[str]:
@@ -66,7 +71,7 @@ def fmt(x: float | None, width: int = 7, digits: int = 4) -> str:
 def table(results: dict[tuple, dict[str, float]], step: float) -> list[tuple]:
     print(f"\ncommunication step {step * 1e3:g} ms")
     head = "controller scenario c_f |   M_e    mu_e  sigma_e | paper M_e  mu_e  sigma_e |"
-    print(head + " max|u|  mean|du|  chatter  misses")
+    print(head + f" max|u|  mean|du|  chatter | M_e <{START_S:g} s  after | misses")
     missed = []
     for (name, scenario, c_f, h, _), m in results.items():
         if h != step:
@@ -80,7 +85,8 @@ def table(results: dict[tuple, dict[str, float]], step: float) -> list[tuple]:
             f"{fmt(m['max_deg'])} {fmt(m['mean_deg'])} {fmt(m['std_deg'])} |"
             f"  {fmt(paper[0])} {fmt(paper[1], 6)} {fmt(paper[2], 6)} |"
             f" {fmt(m['max_abs_u'], 6, 3)} {fmt(m['mean_abs_du'], 8, 4)} "
-            f"{fmt(m['chattering_v'], 8, 4)}  {', '.join(bad)}"
+            f"{fmt(m['chattering_v'], 8, 4)} | {fmt(m['start_deg'], 9)} {fmt(m['after_start_deg'])}"
+            f" | {', '.join(bad)}"
         )
     return missed
 

@@ -20,7 +20,7 @@ import pytest
 from controller_fmu.arc import ArcController, RbfSmcController, rbf_smc_controller
 from controller_fmu.arc_parameters import ARC_PARAMETERS
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
+from ehss.metrics import START_S, start_and_after_max_deg, tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
@@ -30,7 +30,6 @@ from plant_fmu.model import EhssPlant
 # default: 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e 0.005-0.015 deg; the first-order observers
 # (37): 0.243 / 0.170 / 0.268 / 0.258 deg)
 MAX_ERROR_REACHED_DEG = 0.07
-START_S = 0.5  # the start transient's span in docs/deviations.md
 MEAN_ERROR_REACHED_DEG = 0.01
 
 
@@ -60,8 +59,8 @@ def test_closed_loop_tracks_within_the_reached_error(closed_loop):
     if (scenario, c_f) != ("slow", 100.0):  # three of issue 3's targets hold at 1 kHz
         assert metrics["max_deg"] <= TARGET_DEG[(scenario, c_f)]
     else:  # the fourth after the start (0-0.5 s); test_the_slow_smoothed_miss_is_the_d2_onset
-        after_start = record["time"] >= START_S
-        assert np.degrees(np.max(np.abs(record["e1"][after_start]))) <= TARGET_DEG[(scenario, c_f)]
+        _, after_start = start_and_after_max_deg(record["time"], record["e1"])
+        assert after_start <= TARGET_DEG[(scenario, c_f)]
     # away from the start and the velocity reversals the error is several times smaller
     assert metrics["mean_deg"] < MEAN_ERROR_REACHED_DEG
 
