@@ -6,7 +6,8 @@ the compensation of ``controller_fmu/delay.py`` driven by one of the predictors 
 M_e [deg] per case and the largest chattering index. ``none`` is the uncompensated Jacobi loop,
 ``gs`` the Gauss-Seidel loop; ``arx`` and ``model`` are what the FMUs do with
 delay_compensation = 1 (the online least-squares predictor, ``--forgetting``) and 2 (the core's
-own model: ARC, RBF-SMC); ``oracle`` predicts with the plant's own next sample. The others are
+own model: ARC, RBF-SMC); ``oracle`` predicts with the plant's own next sample (``oracle-theta``
+and ``oracle-p`` only one of the two, the other from ``arx``). The others are
 the alternatives measured and not adopted:
 ``held-u`` is ``model`` with the core's observers and networks advanced on the command the plant
 really held over the last interval (not the core's own latest), ``held-u-only`` that alone
@@ -21,6 +22,7 @@ term, the oil spring p_L'' = -(4 beta_e D_m / V_t) theta''.
     .venv/bin/python scripts/delay_study.py arc_plain gs none arx model --metrics  # session 3's ARC
     .venv/bin/python scripts/delay_study.py arc model taylor held-u held-u-only
     .venv/bin/python scripts/delay_study.py eso_bc held-u-only preview
+    .venv/bin/python scripts/delay_study.py arc oracle-own-u oracle-theta oracle-p arx
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ import numpy as np
 
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
-from controller_fmu.delay import OneStepAhead
+from controller_fmu.delay import ArxPredictor, OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
 from controller_fmu.trajectories import SCENARIOS
@@ -166,13 +168,16 @@ class Oracle:
     predictor must be for a controller. ``oracle`` advances the core on the command the plant
     really held, ``oracle-own-u`` on its own latest, as ``model`` and ``arx`` do. With no error
     either is the Gauss-Seidel run but for the first interval, over which a Jacobi host holds
-    u = 0."""
+    u = 0. ``oracle-theta`` takes theta from the oracle and p_L from ``arx``, ``oracle-p`` the
+    other way round (on the core's own latest u): which of the two predictions matters."""
 
     def __init__(
         self, core: Any, plant: EhssPlant, variant: str, error: tuple[float, float], seed: int
     ) -> None:
-        self.core, self.plant, self.u_held = core, plant, 0.0
+        self.core, self.plant, self.u_held, self.u_before = core, plant, 0.0, 0.0
         self.held_u = variant == "oracle"
+        self.from_arx = {"oracle-theta": 1, "oracle-p": 0}.get(variant)  # the arx-predicted one
+        self.arx = ArxPredictor(0.999) if self.from_arx is not None else None
         self.error = error
         self.rng = np.random.default_rng(seed)
 
@@ -187,6 +192,13 @@ class Oracle:
         theta_next, p_next = plant.measurement(t0 + h)
         theta_next += self.error[0] * self.rng.standard_normal()
         p_next += self.error[1] * self.rng.standard_normal()
+        if self.arx is not None:
+            arx = self.arx.predict(theta, p_L, self.u_held, self.u_before, H)
+            if self.from_arx == 0:
+                theta_next = arx[0]
+            else:
+                p_next = arx[1]
+        self.u_before = self.u_held
         self.u_held = copy.deepcopy(core).step(t + H, theta_next, p_next)
         return self.u_held
 
@@ -269,7 +281,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("controller", choices=sorted(CORES))
     variants = ["gs", "none", *OneStepAhead.PREDICTORS, *PREDICTORS, "eso-held-u", "eso-law"]
     variants += ["held-u", "held-u-only", "preview", "full-jerk", "p-second"]
-    variants += ["oracle", "oracle-own-u"]
+    variants += ["oracle", "oracle-own-u", "oracle-theta", "oracle-p"]
     parser.add_argument("variants", nargs="+", choices=variants)
     parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
     parser.add_argument(
