@@ -16,6 +16,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --true-initial-rates  # diagnostic: the start transient
     .venv/bin/python scripts/arc_study.py --true-initial-rates d2  # only d2'(0), the cause
     .venv/bin/python scripts/arc_study.py --trace slow 100  # the first 0.2 s of one case
+    .venv/bin/python scripts/arc_study.py --plant theta_noise=1e-6 --plain  # encoder noise
 """
 
 from __future__ import annotations
@@ -87,19 +88,23 @@ def run_case(
     step: float,
     gains: dict,
     true_initial_rates: str = "",
+    plant_params: dict | None = None,
 ) -> dict:
     """One closed-loop run; returns the metrics plus the largest unclipped controller output and
     the largest |e1| [deg] over the start (0-0.5 s) and after it. ``true_initial_rates`` "both",
-    "d1" or "d2" wraps the core in the diagnostic ``TrueInitialRates``; "" runs it as it is."""
-    plant = EhssPlant(c_f=c_f)
+    "d1" or "d2" wraps the core in the diagnostic ``TrueInitialRates``; "" runs it as it is.
+    ``plant_params`` are further plant parameters (measurement noise, say); the error is the
+    true theta's, theta_true - x1d, which is the core's e1 when there is no noise."""
+    plant = EhssPlant(c_f=c_f, **(plant_params or {}))
     controller = cls(**(SCENARIOS[scenario] | gains))
     if true_initial_rates:
         controller = TrueInitialRates(controller, plant, true_initial_rates)
     record = run_closed_loop(plant, controller, stop, step)
-    metrics = tracking_metrics(record["e1"], record["u"])
+    e1_true = record["theta_true"] - record["theta_ref"]
+    metrics = tracking_metrics(e1_true, record["u"])
     metrics["max_abs_u_unsat"] = float(np.max(np.abs(record["u_unsat"])))
     metrics["start_deg"], metrics["after_start_deg"] = start_and_after_max_deg(
-        record["time"], record["e1"]
+        record["time"], e1_true
     )
     return metrics
 
@@ -139,7 +144,13 @@ def step_cost(cls: type, gains: dict, n: int = 5000) -> tuple[float, float]:
 
 
 def print_table(
-    title: str, cls: type, gains: dict, stop: float, step: float, true_initial_rates: str = ""
+    title: str,
+    cls: type,
+    gains: dict,
+    stop: float,
+    step: float,
+    true_initial_rates: str = "",
+    plant_params: dict | None = None,
 ) -> None:
     print(f"\n{title} (0-{stop:g} s, step {step * 1e3:g} ms)")
     header = (
@@ -152,7 +163,9 @@ def print_table(
         for c_f in (0.0, 100.0):
             label = scenario + " c_f=" + format(c_f, "g")
             try:
-                m = run_case(cls, scenario, c_f, stop, step, gains, true_initial_rates)
+                m = run_case(
+                    cls, scenario, c_f, stop, step, gains, true_initial_rates, plant_params
+                )
             except FloatingPointError as exc:  # the plant integrator gives up under chattering
                 print(f"{label:<14}failed: {exc}", flush=True)
                 continue
@@ -173,6 +186,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rbf-smc", action="store_true", help="study the RBF-SMC configuration")
     parser.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter"
+    )
+    parser.add_argument(
+        "--plant",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a plant parameter for every run: theta_noise=1e-6 (rad), p_L_noise=1e4 (Pa), ...",
     )
     parser.add_argument(
         "--scaled", action="store_true", help="scale eta2, phi and the differentiators with --step"
@@ -220,6 +240,16 @@ def main(argv: list[str] | None = None) -> None:
     name = "RBF-SMC" if args.rbf_smc else "ARC"
     print(f"paper, slow trajectory, proposed controller: M_e = {PAPER_SLOW_MAX_DEG} deg")
     overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    try:
+        for item in args.plant:
+            if "=" not in item:
+                raise ValueError(f"expected NAME=VALUE, not {item!r}")
+        plant = {k: float(v) for k, v in (item.split("=", 1) for item in args.plant)}
+        EhssPlant(**plant)
+    except ValueError as exc:
+        parser.error(f"--plant: {exc}")
+    if plant:
+        print(f"plant parameters in every run: {plant}")
     if args.l_theta:
         overrides |= {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, args.l_theta))}
     if args.l_x3:
@@ -240,21 +270,21 @@ def main(argv: list[str] | None = None) -> None:
     if args.true_initial_rates:
         rates = "d1, d2" if args.true_initial_rates == "both" else args.true_initial_rates
         title += f", true initial rates of {rates} (diagnostic)"
-    print_table(title, cls, overrides, args.stop, args.step, args.true_initial_rates)
+    print_table(title, cls, overrides, args.stop, args.step, args.true_initial_rates, plant)
     if args.plain:
         title = f"{name}, the plain differentiator (27), kappa1 10 ms (session 2)"
-        print_table(title, cls, overrides | PLAIN_VELOCITY_FORM, args.stop, args.step)
+        print_table(title, cls, overrides | PLAIN_VELOCITY_FORM, args.stop, args.step, "", plant)
     if args.first_order:
         title = f"{name}, final gains with the first-order observers (37)"
-        print_table(title, cls, overrides | FIRST_ORDER_DOB, args.stop, args.step)
+        print_table(title, cls, overrides | FIRST_ORDER_DOB, args.stop, args.step, "", plant)
     if args.acceleration_form:
         title = f"{name}, final gains with the acceleration form of (37), kappa1 13.7 ms"
-        print_table(title, cls, overrides | ACCELERATION_FORM_DOB, args.stop, args.step)
+        print_table(title, cls, overrides | ACCELERATION_FORM_DOB, args.stop, args.step, "", plant)
     if not args.no_printed:
-        print_table(f"{name}, gains as printed", cls, PRINTED_ARC, args.stop, args.step)
+        print_table(f"{name}, gains as printed", cls, PRINTED_ARC, args.stop, args.step, "", plant)
         printed_a = PRINTED_ARC | {"sigma_from_model": 0}
         title = f"{name}, gains as printed, s' from the differentiator's acceleration"
-        print_table(title, cls, printed_a, args.stop, args.step)
+        print_table(title, cls, printed_a, args.stop, args.step, "", plant)
     if not args.no_cost:
         median, p99 = step_cost(cls, {})
         print(f"\n{name} core step cost: median {median:.1f} us, p99 {p99:.1f} us")

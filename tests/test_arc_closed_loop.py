@@ -248,6 +248,25 @@ def test_the_slow_smoothed_miss_is_the_d2_onset() -> None:
     assert errors[StartsAtTheTrueRate] < 0.5 * errors[ArcController]
 
 
+def test_encoder_noise_reaches_the_default_command_more_than_the_plain_one() -> None:
+    """docs/robustness.md, "Measurement noise": with 1e-6 rad of theta noise both estimators
+    still track (the error on the true theta), the plain (27) keeps its command within the
+    noise-free chattering limit, and the default, at 400 times its L, carries several times more
+    of the noise into u."""
+    from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
+
+    def run(gains: dict) -> dict[str, float]:
+        plant = EhssPlant(c_f=100.0, theta_noise=1e-6, noise_seed=3)
+        record = run_closed_loop(plant, ArcController(**(SCENARIOS["fast"] | gains)), 3.0)
+        return tracking_metrics(record["theta_true"] - record["theta_ref"], record["u"])
+
+    default, plain = run({}), run(PLAIN_VELOCITY_FORM)
+    assert default["max_deg"] <= TARGET_DEG[("fast", 100.0)]
+    assert plain["max_deg"] < MAX_ERROR_REACHED_DEG * 2.0
+    assert plain["chattering_v"] <= CHATTERING_LIMIT_V
+    assert default["chattering_v"] > 3.0 * plain["chattering_v"]
+
+
 @pytest.mark.parametrize(("scenario", "c_f"), sorted(TARGET_DEG))
 def test_the_same_law_meets_the_targets_when_the_step_allows_its_reaching_gain(
     scenario: str, c_f: float
