@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from typing import Any
 
 import numpy as np
 
@@ -144,14 +145,9 @@ def step_cost(cls: type, gains: dict, n: int = 5000) -> tuple[float, float]:
 
 
 def print_table(
-    title: str,
-    cls: type,
-    gains: dict,
-    stop: float,
-    step: float,
-    true_initial_rates: str = "",
-    plant_params: dict | None = None,
+    title: str, cls: type, gains: dict, stop: float, step: float, **options: Any
 ) -> None:
+    """One table of the four cases; ``options`` go to ``run_case``."""
     print(f"\n{title} (0-{stop:g} s, step {step * 1e3:g} ms)")
     header = (
         f"{'case':<14}{'M_e deg':>9}{'mu_e deg':>10}{'sigma_e':>9}{'max|u| V':>10}"
@@ -163,9 +159,7 @@ def print_table(
         for c_f in (0.0, 100.0):
             label = scenario + " c_f=" + format(c_f, "g")
             try:
-                m = run_case(
-                    cls, scenario, c_f, stop, step, gains, true_initial_rates, plant_params
-                )
+                m = run_case(cls, scenario, c_f, stop, step, gains, **options)
             except FloatingPointError as exc:  # the plant integrator gives up under chattering
                 print(f"{label:<14}failed: {exc}", flush=True)
                 continue
@@ -270,21 +264,31 @@ def main(argv: list[str] | None = None) -> None:
     if args.true_initial_rates:
         rates = "d1, d2" if args.true_initial_rates == "both" else args.true_initial_rates
         title += f", true initial rates of {rates} (diagnostic)"
-    print_table(title, cls, overrides, args.stop, args.step, args.true_initial_rates, plant)
+
+    def table(title: str, gains: dict, **options: Any) -> None:
+        print_table(title, cls, gains, args.stop, args.step, plant_params=plant, **options)
+
+    table(title, overrides, true_initial_rates=args.true_initial_rates)
     if args.plain:
-        title = f"{name}, the plain differentiator (27), kappa1 10 ms (session 2)"
-        print_table(title, cls, overrides | PLAIN_VELOCITY_FORM, args.stop, args.step, "", plant)
+        table(
+            f"{name}, the plain differentiator (27), kappa1 10 ms (session 2)",
+            overrides | PLAIN_VELOCITY_FORM,
+        )
     if args.first_order:
-        title = f"{name}, final gains with the first-order observers (37)"
-        print_table(title, cls, overrides | FIRST_ORDER_DOB, args.stop, args.step, "", plant)
+        table(
+            f"{name}, final gains with the first-order observers (37)", overrides | FIRST_ORDER_DOB
+        )
     if args.acceleration_form:
-        title = f"{name}, final gains with the acceleration form of (37), kappa1 13.7 ms"
-        print_table(title, cls, overrides | ACCELERATION_FORM_DOB, args.stop, args.step, "", plant)
+        table(
+            f"{name}, final gains with the acceleration form of (37), kappa1 13.7 ms",
+            overrides | ACCELERATION_FORM_DOB,
+        )
     if not args.no_printed:
-        print_table(f"{name}, gains as printed", cls, PRINTED_ARC, args.stop, args.step, "", plant)
-        printed_a = PRINTED_ARC | {"sigma_from_model": 0}
-        title = f"{name}, gains as printed, s' from the differentiator's acceleration"
-        print_table(title, cls, printed_a, args.stop, args.step, "", plant)
+        table(f"{name}, gains as printed", PRINTED_ARC)
+        table(
+            f"{name}, gains as printed, s' from the differentiator's acceleration",
+            PRINTED_ARC | {"sigma_from_model": 0},
+        )
     if not args.no_cost:
         median, p99 = step_cost(cls, {})
         print(f"\n{name} core step cost: median {median:.1f} us, p99 {p99:.1f} us")
