@@ -3,9 +3,9 @@
 For both trajectories (65)-(66), 0-20 s, on the true-friction plant (c_f = 0) and the smoothed
 one (c_f = 100), at the 1 ms communication step: M_e, mu_e, sigma_e (deg), max |u|, mean |du|
 and the chattering index of each core in closed loop with the plant core (Gauss-Seidel), and M_e
-over the start (0-0.5 s) and after it. Where
-an issue-4 target is missed at 1 ms, the same run at 0.5 ms and 0.1 ms (metrics taken on the
-1 ms grid, so the chattering index stays comparable). Then each core's step cost.
+over the start (0-0.5 s) and after it. Where an issue-4 target is missed at 1 ms, the same run at
+0.5 ms and 0.1 ms (metrics taken on the 1 ms grid, so the chattering index stays comparable).
+Then each core's step cost.
 
     .venv/bin/python scripts/baseline_study.py [--stop-time 20] [--jobs 2]
 """
