@@ -110,12 +110,20 @@ def run_case(
     return metrics
 
 
-def print_trace(scenario: str, c_f: float, gains: dict, step: float, stop: float = 0.2) -> None:
+def print_trace(
+    cls: type,
+    scenario: str,
+    c_f: float,
+    gains: dict,
+    step: float,
+    plant_params: dict | None = None,
+    stop: float = 0.2,
+) -> None:
     """The start of one case, every 4 ms: e1, the plant's omega, sigma, and d2 - d2_hat (the
     injected d2 of (61) minus the d2 observer's estimate, which also carries the networks'
     misfit)."""
-    plant = EhssPlant(c_f=c_f)
-    record = run_closed_loop(plant, ArcController(**(SCENARIOS[scenario] | gains)), stop, step)
+    plant = EhssPlant(c_f=c_f, **(plant_params or {}))
+    record = run_closed_loop(plant, cls(**(SCENARIOS[scenario] | gains)), stop, step)
     print(f"\nstart of {scenario} c_f={c_f:g} (every 4 ms)")
     print(f"{'t s':>7}{'e1 deg':>10}{'omega rad/s':>13}{'sigma':>10}{'d2 - d2_hat':>13}")
     every = max(1, round(4e-3 / step))
@@ -258,7 +266,7 @@ def main(argv: list[str] | None = None) -> None:
             c_f_value = float(c_f)
         except ValueError:
             parser.error(f"--trace: C_F must be a number, not {c_f!r}")
-        print_trace(scenario, c_f_value, overrides, args.step)
+        print_trace(cls, scenario, c_f_value, overrides, args.step, plant)
         return
     title = f"{name}, final gains" + (f" with {overrides}" if overrides else "")
     if args.true_initial_rates:
