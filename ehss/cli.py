@@ -95,15 +95,59 @@ def _hosts(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from ehss.validate import parse_start_values, report, validate_fmu
-
-    checks = validate_fmu(
-        Path(args.fmu),
-        inputs=Path(args.inputs) if args.inputs else None,
-        reference=Path(args.reference) if args.reference else None,
-        start_values=parse_start_values(args.start_values),
+    from ehss.validate import (
+        Tolerance,
+        ValidationError,
+        parse_start_values,
+        parse_tolerances,
+        report,
+        validate_fmu,
     )
-    return report({Path(args.fmu).name: checks})
+    from ehss.validate_report import write_json, write_junit, write_plots
+
+    fmu = Path(args.fmu)
+    reference = Path(args.reference) if args.reference else None
+    try:
+        if args.spread:
+            from ehss.validate_spread import measure, write_tolerances
+
+            progress = lambda message: print(message, file=sys.stderr)  # noqa: E731
+            spread = measure(fmu, reference, progress)
+            print(spread.table())
+            if args.write_tolerances:
+                print(write_tolerances(Path(args.write_tolerances), spread))
+            return 0
+        atol, default_atol = parse_tolerances(args.atol, "--atol")
+        rtol, default_rtol = parse_tolerances(args.rtol, "--rtol")
+        if not (args.time_tolerance >= 0.0):
+            raise ValidationError(f"--time-tolerance {args.time_tolerance!r}: must be >= 0")
+        tolerance = Tolerance(
+            atol, rtol, default_atol, default_rtol or 0.0, args.time_tolerance, args.tube
+        )
+        checks = validate_fmu(
+            fmu,
+            inputs=Path(args.inputs) if args.inputs else None,
+            reference=reference,
+            start_values=parse_start_values(args.start_values),
+            tolerance=tolerance,
+            result=Path(args.result) if args.result else None,
+        )
+    except ValidationError as err:
+        print(f"ehss validate: {err}", file=sys.stderr)
+        return 2
+    status = report({fmu.name: checks})
+    try:
+        if args.junit:
+            write_junit(Path(args.junit), fmu.name, checks)
+        if args.json:
+            write_json(Path(args.json), fmu.name, checks)
+        if args.plot:
+            for png in write_plots(Path(args.plot), fmu.stem, checks):
+                print(png)
+    except OSError as err:
+        print(f"ehss validate: cannot write the report: {err}", file=sys.stderr)
+        return 2
+    return status
 
 
 def _reference(args: argparse.Namespace) -> int:
@@ -205,11 +249,35 @@ def make_parser() -> argparse.ArgumentParser:
     hosts.add_argument("--hosts", nargs="+", choices=HOST_ROWS, help="default: all")
     hosts.add_argument("--loops", nargs="+", metavar="LOOP", help="e.g. arc_slow (default: all)")
     hosts.set_defaults(run=_hosts)
-    val = sub.add_parser("validate", help="simulate an FMU with fmpy, check it against references")
+    val = sub.add_parser(
+        "validate",
+        help="an FMU's outputs against reference results: exit 0 pass, 1 fail, 2 bad input",
+    )
     val.add_argument("fmu", help="the FMU")
     val.add_argument("--inputs", help="input CSV (default: the reference's, else the FMU's own)")
     val.add_argument("--reference", help="reference CSV (default: the FMU's own)")
+    val.add_argument("--result", help="check this result CSV (e.g. from another host) instead")
     val.add_argument("--start-values", nargs="+", metavar="NAME VALUE", help="as fmpy's")
+    val.add_argument(
+        "--atol",
+        nargs="+",
+        metavar="[NAME=]VALUE",
+        help="absolute band per variable or for all (default: the shipped _tol.csv)",
+    )
+    val.add_argument(
+        "--rtol", nargs="+", metavar="[NAME=]VALUE", help="band += RTOL |ref| (default: 0)"
+    )
+    val.add_argument(
+        "--time-tolerance", type=float, default=0.0, help="time shift allowed [s] (default: 0)"
+    )
+    val.add_argument("--tube", action="store_true", help="the cross-tool 10 %% tube instead")
+    val.add_argument("--junit", metavar="FILE", help="write a JUnit XML report")
+    val.add_argument("--json", metavar="FILE", help="write a JSON report")
+    val.add_argument("--plot", metavar="DIR", help="PNG of each failing variable into DIR")
+    val.add_argument(
+        "--spread", action="store_true", help="measure the legitimate spread and default band"
+    )
+    val.add_argument("--write-tolerances", metavar="FILE", help="with --spread: write _tol.csv")
     val.set_defaults(run=_validate)
     ref = sub.add_parser("reference", help="check the FMUs against reference/ (or --update it)")
     ref.add_argument("--update", action="store_true", help="regenerate reference/ from the FMUs")

@@ -1,7 +1,8 @@
 """Reference results of every FMU, in the FMI cross-check style, and shipping them.
 
 ``reference/`` (committed) holds, per model identifier, ``<Model>_in.csv`` (its inputs),
-``<Model>_ref.csv`` (its outputs, at most ``MAX_VARIABLES`` of them) and ``<Model>_ref.opt``.
+``<Model>_ref.csv`` (its outputs, at most ``MAX_VARIABLES`` of them), ``<Model>_ref.opt`` and
+``<Model>_tol.csv`` (the default band of ``ehss validate``).
 ``ehss build`` copies them into each FMU under ``documentation/reference/`` (``ship``) and
 beside it. ``ehss reference --update`` regenerates them from built FMUs (``generate``):
 
@@ -10,7 +11,9 @@ beside it. ``ehss reference --update`` regenerates them from built FMUs (``gener
 2. its signals become the inputs: the plant gets the loop's u, a controller its loop's theta
    and p_L (``<Model>_in.csv``);
 3. each FMU alone, at its default start values, is simulated on those inputs with
-   ``fmpy.simulate_fmu`` (what ``ehss validate`` runs), and the outputs are ``<Model>_ref.csv``.
+   ``fmpy.simulate_fmu`` (what ``ehss validate`` runs), and the outputs are ``<Model>_ref.csv``;
+4. the FMU's legitimate spread around them is measured and its band written to
+   ``<Model>_tol.csv`` (``ehss.validate_spread``).
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from ehss.build import FMUS, ROOT
-from ehss.validate import FOLDER, VariableCheck, read_csv, simulate, validate_fmu
+from ehss.validate import FOLDER, SUFFIXES, VariableCheck, read_csv, simulate, validate_fmu
+from ehss.validate_spread import measure, write_tolerances
 
 REFERENCE_DIR = ROOT / "reference"
 START, STOP, STEP = 0.0, 2.0, 1e-3
@@ -36,7 +40,6 @@ LOOPS = {  # which recorded loop drives each FMU: the SSP package, and its colum
     "EsoBcController": ("eso_bc_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
     "PidController": ("pid_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
 }
-SUFFIXES = ("_ref.csv", "_in.csv", "_ref.opt")
 
 
 def write_csv(path: Path, columns: dict[str, np.ndarray], digits: int | None = 12) -> None:
@@ -95,7 +98,8 @@ def generate(fmus: Path, dest: Path = REFERENCE_DIR) -> list[Path]:
         result = simulate(fmu, read_csv(inputs), opts, names)  # from the file as shipped
         ref = dest / f"{model}_ref.csv"
         write_csv(ref, {"time": result["time"], **{n: result[n] for n in names}})
-        written += [inputs, ref, opt]
+        tol = write_tolerances(dest / f"{model}_tol.csv", measure(fmu, ref))
+        written += [inputs, ref, opt, tol]
     return written
 
 
