@@ -135,19 +135,16 @@ def _validate(args: argparse.Namespace) -> int:
     except ValidationError as err:
         print(f"ehss validate: {err}", file=sys.stderr)
         return 2
-    status = report({fmu.name: checks})
-    try:
-        if args.junit:
-            write_junit(Path(args.junit), fmu.name, checks)
-        if args.json:
-            write_json(Path(args.json), fmu.name, checks)
-        if args.plot:
-            for png in write_plots(Path(args.plot), fmu.stem, checks):
-                print(png)
+    try:  # the reports first, so that the verdict is the last line
+        written = [write_junit(Path(args.junit), fmu.name, checks)] if args.junit else []
+        written += [write_json(Path(args.json), fmu.name, checks)] if args.json else []
+        written += write_plots(Path(args.plot), fmu.stem, checks) if args.plot else []
     except OSError as err:
         print(f"ehss validate: cannot write the report: {err}", file=sys.stderr)
         return 2
-    return status
+    for path in written:
+        print(f"wrote {path}")
+    return report({fmu.name: checks})
 
 
 def _reference(args: argparse.Namespace) -> int:

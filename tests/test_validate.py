@@ -6,6 +6,10 @@ pass it; the band criterion, the reports and the exit codes are the documented o
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -358,3 +362,51 @@ def test_fallback_band_without_a_tolerance_file(
     peak = np.max(np.abs(read_csv(REFERENCE_DIR / "EhssPlant_ref.csv")["theta"]))
     assert theta["atol"] == pytest.approx(FALLBACK_BAND * peak)
     capsys.readouterr()
+
+
+# -- the example CI job ----------------------------------------------------------------------------
+
+CI = Path(__file__).resolve().parents[1] / "examples" / "ci"
+
+
+def _ci_job(release: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    env = dict(
+        os.environ, PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ["PATH"]])
+    )
+    return subprocess.run(
+        ["sh", str(CI / "validate_fmu.sh"), *args],
+        cwd=release,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+
+
+def test_example_ci_job_validates_a_released_fmu_against_its_shipped_references(
+    fmu_dir: Path, tmp_path: Path
+) -> None:
+    """The FMU alone, as downloaded from a release (no reference files beside it)."""
+    shutil.copyfile(fmu_dir / "EhssPlant.fmu", tmp_path / "EhssPlant.fmu")
+    good = _ci_job(tmp_path, "EhssPlant.fmu", "validation")
+    assert good.returncode == 0, good.stdout + good.stderr
+    suite = ET.parse(tmp_path / "validation" / "EhssPlant.xml").getroot().find("testsuite")
+    assert suite.get("tests") == "4" and suite.get("failures") == "0"
+    assert json.loads((tmp_path / "validation" / "EhssPlant.json").read_text())["passed"]
+    assert not (tmp_path / "validation" / "plots").exists()
+    bad = _ci_job(tmp_path, "EhssPlant.fmu", "wrong", "--start-values", "J", "0.202")
+    assert bad.returncode == 1 and bad.stdout.rstrip().endswith("FAIL")
+    assert (tmp_path / "wrong" / "plots" / "EhssPlant_omega.png").is_file()
+    missing = _ci_job(tmp_path, "Missing.fmu")
+    assert missing.returncode == 2 and missing.stderr.startswith("ehss validate: ")
+
+
+def test_example_workflow_runs_the_ci_job_on_the_fmu_it_fetches() -> None:
+    yaml = pytest.importorskip("yaml")
+    workflow = yaml.safe_load((CI / "github-workflow.yml").read_text())
+    steps = workflow["jobs"]["validate"]["steps"]
+    runs = [step.get("run", "") for step in steps]
+    fetch = next(r for r in runs if r.startswith("curl"))
+    fmu = fetch.split("--output ")[1].split()[0]
+    assert f"examples/ci/validate_fmu.sh {fmu} validation" in runs
+    upload = next(step for step in steps if step.get("uses", "").startswith("actions/upload"))
+    assert upload["if"] == "always()" and upload["with"]["path"] == "validation/"
