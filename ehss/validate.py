@@ -81,17 +81,19 @@ class VariableCheck:
     rtol: float = 0.0
     time_tolerance: float = 0.0
     tube: bool = False
+    samples: int = 0
     series: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     def line(self) -> str:
         verdict = "pass" if self.passed else "FAIL"
         return (
             f"{verdict}  {self.name}: max |error| {self.max_error:.4g} at t = {self.time:.6g} s, "
-            f"band +-{self.band:.4g} there; {100 * self.outside:.1f} % of samples outside"
+            f"band +-{self.band:.4g} there; {100 * self.outside:.1f} % of {self.samples} samples "
+            "outside"
         )
 
     def as_dict(self) -> dict[str, Any]:
-        keys = ("name", "passed", "max_error", "time", "band", "outside", "atol", "rtol")
+        keys = ("name", "passed", "max_error", "time", "band", "outside", "samples", "atol", "rtol")
         out = {k: getattr(self, k) for k in keys}
         out["time_tolerance"] = self.time_tolerance
         out["criterion"] = "tube" if self.tube else "band"
@@ -149,9 +151,14 @@ def check_signal(
     """The band check of one variable (module docstring). The time tolerance shifts the
     reference by whole reference samples up to ``time_tolerance``; the reported error is, at
     each time, the smallest over those shifts."""
+    t = np.asarray(t, float)
+    slack = 0.5 * float(np.min(np.diff(t_ref))) if len(t_ref) > 1 else 0.0
+    if not len(t) or t[0] > t_ref[0] + slack or t[-1] < t_ref[-1] - slack:
+        span = f"[{t[0]:.6g}, {t[-1]:.6g}] s" if len(t) else "no time"
+        raise ValidationError(
+            f"{name}: the result covers {span}, the reference [{t_ref[0]:.6g}, {t_ref[-1]:.6g}] s"
+        )
     inside = (t >= t_ref[0] - 1e-12) & (t <= t_ref[-1] + 1e-12)
-    if not np.any(inside):
-        raise ValidationError(f"{name}: no result sample inside the reference's time span")
     t, y = np.asarray(t, float)[inside], np.asarray(y, float)[inside]
     spacing = float(np.min(np.diff(t_ref))) if len(t_ref) > 1 else 0.0
     shifts = int(np.floor(time_tolerance / spacing + 1e-9)) if time_tolerance > 0 else 0
@@ -181,6 +188,7 @@ def check_signal(
         atol=float(atol),
         rtol=float(rtol),
         time_tolerance=float(time_tolerance),
+        samples=len(t),
         series={
             "time": t,
             "result": y,
@@ -209,6 +217,7 @@ def check_tube(
         outside=float(outside),
         atol=band,
         tube=True,
+        samples=len(t_ref),
         series={
             "time": t_ref,
             "result": y_at,

@@ -52,7 +52,9 @@ def run_libcosim(
     outputs: Sequence[str],
     start_values: Mapping[str, float] | None = None,
 ) -> np.ndarray:
-    """``fmu`` alone in libcosim, its inputs overridden before each step."""
+    """``fmu`` alone in libcosim, its inputs overridden before each step. libcosim's observers
+    see a slave's values only after a step, so row 0 (the outputs after initialization, before
+    any step) is taken from fmpy; rows 1 .. N are libcosim's."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator

@@ -32,7 +32,7 @@ def _message(c: VariableCheck) -> str:
     return (
         f"max |error| {c.max_error:.6g} at t = {c.time:.6g} s, band +-{c.band:.6g} there "
         f"(atol {c.atol:.6g}, rtol {c.rtol:.6g}, time tolerance {c.time_tolerance:.6g} s); "
-        f"{100 * c.outside:.2f} % of samples outside"
+        f"{100 * c.outside:.2f} % of {c.samples} samples outside"
     )
 
 
@@ -53,7 +53,8 @@ def write_junit(path: Path, fmu: str, checks: Sequence[VariableCheck]) -> Path:
     for c in checks:
         case = ET.SubElement(suite, "testcase", classname=model, name=c.name, time="0")
         props = ET.SubElement(case, "properties")
-        for key in ("max_error", "time", "band", "atol", "rtol", "time_tolerance", "outside"):
+        keys = ("max_error", "time", "band", "atol", "rtol", "time_tolerance", "outside", "samples")
+        for key in keys:
             ET.SubElement(props, "property", name=key, value=repr(float(getattr(c, key))))
         if not c.passed:
             ET.SubElement(case, "failure", message=_message(c), type="OutsideBand")

@@ -214,6 +214,34 @@ def test_a_perturbed_host_result_fails(
     assert "FAIL  theta:" in out and "pass  omega:" in out
 
 
+def test_a_truncated_host_result_is_bad_input(
+    fmu_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A run that stopped at 1 s of the reference's 2 s is not compared on the half it has."""
+    fmu = fmu_dir / "PidController.fmu"
+    csv = _host_result("libcosim", "PidController", fmu, tmp_path / "run.csv")
+    run = read_csv(csv)
+    half = run[run["time"] <= 1.0]
+    write_csv(csv, {n: half[n] for n in run.dtype.names}, digits=None)
+    assert main(["validate", str(fmu), "--result", str(csv)]) == 2
+    assert "covers [0, 1] s, the reference [0, 2] s" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("model", ["EhssPlant", "PidController"])
+def test_the_spread_measurement_reproduces_the_shipped_band(
+    model: str, fmu_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``ehss validate --spread`` is the procedure the shipped _tol.csv comes from: rerun on
+    the FMUs built from this tree, it writes the same band (to the file's 6 digits)."""
+    fmu = str(fmu_dir / f"{model}.fmu")
+    written = tmp_path / f"{model}_tol.csv"
+    assert main(["validate", fmu, "--spread", "--write-tolerances", str(written)]) == 0
+    out = capsys.readouterr().out
+    assert "| libcosim |" in out.splitlines()[0] and "| roundoff |" in out.splitlines()[0]
+    shipped = read_tolerances(REFERENCE_DIR / f"{model}_tol.csv")
+    assert read_tolerances(written) == pytest.approx(shipped, rel=1e-5)
+
+
 def test_shipped_band_is_the_factor_times_its_recorded_spread() -> None:
     """Every _tol.csv: atol = FACTOR x spread, one row per reference variable."""
     for spec in FMUS:
