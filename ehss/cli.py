@@ -115,7 +115,10 @@ def _validate(args: argparse.Namespace) -> int:
             spread = measure(fmu, reference, progress)
             print(spread.table())
             if args.write_tolerances:
-                print(write_tolerances(Path(args.write_tolerances), spread))
+                try:
+                    print(write_tolerances(Path(args.write_tolerances), spread))
+                except OSError as err:
+                    raise ValidationError(f"cannot write the tolerances: {err}") from None
             return 0
         atol, default_atol = parse_tolerances(args.atol, "--atol")
         rtol, default_rtol = parse_tolerances(args.rtol, "--rtol")
@@ -258,11 +261,16 @@ def make_parser() -> argparse.ArgumentParser:
     val.add_argument(
         "--atol",
         nargs="+",
+        action="extend",
         metavar="[NAME=]VALUE",
         help="absolute band per variable or for all (default: the shipped _tol.csv)",
     )
     val.add_argument(
-        "--rtol", nargs="+", metavar="[NAME=]VALUE", help="band += RTOL |ref| (default: 0)"
+        "--rtol",
+        nargs="+",
+        action="extend",
+        metavar="[NAME=]VALUE",
+        help="band += RTOL |ref|, per variable or for all (default: 0)",
     )
     val.add_argument(
         "--time-tolerance", type=float, default=0.0, help="time shift allowed [s] (default: 0)"

@@ -89,6 +89,8 @@ def measure(
     from ehss.validate_hosts import run_on
 
     fmu = Path(fmu)
+    if not fmu.is_file():
+        raise ValidationError(f"{fmu}: no such FMU")
     with tempfile.TemporaryDirectory(prefix="ehss_spread_") as tmp:
         files = reference_files(fmu, Path(tmp), reference=reference)
         ref = read_csv(files["_ref.csv"])

@@ -200,6 +200,17 @@ def test_another_host_or_output_interval_passes_the_default_band(
         assert len(read_csv(csv)) == 1001
 
 
+def test_the_other_hosts_apply_start_values_as_fmpy_does(fmu_dir: Path) -> None:
+    fmu = fmu_dir / "EhssPlant.fmu"
+    inputs = read_csv(REFERENCE_DIR / "EhssPlant_in.csv")
+    opts = read_opt(REFERENCE_DIR / "EhssPlant_ref.opt")
+    fmpy_run = run_on("fmpy", fmu, inputs, opts, ["theta", "omega"], {"J": 0.202})
+    for host in ("libcosim", "ecospy"):
+        run = run_on(host, fmu, inputs, opts, ["theta", "omega"], {"J": 0.202})
+        assert np.array_equal(run["theta"], fmpy_run["theta"]), host
+        assert np.array_equal(run["omega"], fmpy_run["omega"]), host
+
+
 def test_a_perturbed_host_result_fails(
     fmu_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
