@@ -250,16 +250,21 @@ def shipped_files(fmu: Path, folder: Path) -> dict[str, Path]:
     those it does not ship are absent)."""
     from fmpy import read_model_description
 
-    model = read_model_description(str(fmu)).coSimulation.modelIdentifier
-    found = {}
-    with zipfile.ZipFile(fmu) as z:
-        names = set(z.namelist())
-        for suffix in SUFFIXES:
-            member = f"{FOLDER}/{model}{suffix}"
-            if member in names:
-                target = folder / f"{model}{suffix}"
-                target.write_bytes(z.read(member))
-                found[suffix] = target
+    try:
+        model = read_model_description(str(fmu)).coSimulation.modelIdentifier
+        found = {}
+        with zipfile.ZipFile(fmu) as z:
+            names = set(z.namelist())
+            for suffix in SUFFIXES:
+                member = f"{FOLDER}/{model}{suffix}"
+                if member in names:
+                    target = folder / f"{model}{suffix}"
+                    target.write_bytes(z.read(member))
+                    found[suffix] = target
+    except (OSError, zipfile.BadZipFile) as err:
+        raise ValidationError(f"{fmu}: not a readable FMU ({err})") from None
+    except Exception as err:  # fmpy raises plain Exceptions for a bad model description
+        raise ValidationError(f"{fmu}: not an FMU ({err})") from None
     return found
 
 

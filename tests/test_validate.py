@@ -120,8 +120,11 @@ def test_bad_validate_input_exits_2_with_one_line(
     fmu_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     pid = str(fmu_dir / "PidController.fmu")
+    not_an_fmu = tmp_path / "text.fmu"
+    not_an_fmu.write_text("not a zip")
     bad = [
         [str(tmp_path / "missing.fmu")],
+        [str(not_an_fmu)],
         [pid, "--start-values", "Kp"],
         [pid, "--atol", "u=x"],
         [pid, "--rtol", "-1"],
@@ -133,7 +136,7 @@ def test_bad_validate_input_exits_2_with_one_line(
         assert main(["validate", *args]) == 2, args
     err = capsys.readouterr().err.splitlines()
     assert len(err) == len(bad) and all(line.startswith("ehss validate: ") for line in err)
-    assert "nosuch" in err[4] and "u=x" in err[2]
+    assert "nosuch" in err[5] and "u=x" in err[3] and "text.fmu" in err[1]
 
 
 # -- the default band: what it catches and what it lets pass --------------------------------------
