@@ -31,7 +31,8 @@ VARIANTS = ("fmpy", "libcosim", "ecospy", "rel_tol/10", "roundoff")
 
 @dataclass
 class Spread:
-    """Per variant, per variable: max |result - reference|; variants that could not run, why."""
+    """Per variant, per variable: max |result - reference|; the reference's peak |value|;
+    variants that could not run, why."""
 
     names: list[str]
     peak: dict[str, float]
@@ -47,7 +48,7 @@ class Spread:
 
     def table(self) -> str:
         variants = list(self.deviation)
-        head = ["variable", "peak |ref|", *variants, "spread", "band (atol)", "band / peak"]
+        head = ["variable", "peak", *variants, "spread", "band (atol)", "band / peak"]
         rows = [head, ["---"] * len(head)]
         for n in self.names:
             peak = self.peak[n]

@@ -217,11 +217,13 @@ def test_the_other_hosts_apply_start_values_as_fmpy_does(fmu_dir: Path) -> None:
 def test_a_perturbed_host_result_fails(
     fmu_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """--result checks what it is given: theta off by 1e-6 rad from t = 1 s (3x its band)."""
+    """--result checks what it is given: theta off by 3 bands from t = 1 s."""
     fmu = fmu_dir / "EhssPlant.fmu"
     csv = _host_result("libcosim", "EhssPlant", fmu, tmp_path / "run.csv")
     run = read_csv(csv)
-    run["theta"][run["time"] >= 1.0] += 1e-6
+    run["theta"][run["time"] >= 1.0] += (
+        3 * read_tolerances(REFERENCE_DIR / "EhssPlant_tol.csv")["theta"]
+    )
     write_csv(csv, {n: run[n] for n in run.dtype.names}, digits=None)
     assert main(["validate", str(fmu), "--result", str(csv)]) == 1
     out = capsys.readouterr().out
