@@ -9,9 +9,10 @@ variable (``ehss.validate_spread``). By default the files the FMU ships in
 
 Pass criterion (``Tolerance``): at every compared time t the result y(t) lies within
 ``atol + rtol |ref(s)|`` of ``ref(s)`` for some reference time s with |s - t| <= the time
-tolerance (0: s = t). The result is compared at its own times inside the reference's span (the
-reference interpolated linearly, exact where the grids coincide), so a result recorded at another
-output interval is compared where it has samples. Default band: ``atol`` from the shipped
+tolerance (0: s = t). The result is compared at the samples of the coarser of the two grids
+(``compared_samples``; the other side interpolated linearly, exact where the grids coincide), so
+a result recorded at another output interval is compared where both have samples. Default band:
+``atol`` from the shipped
 ``_tol.csv`` (a factor above the measured legitimate spread), ``rtol`` 0, no time tolerance;
 without a ``_tol.csv``, ``FALLBACK_BAND`` of each variable's peak |ref|.
 
@@ -138,6 +139,23 @@ def _reference_at(t: np.ndarray, t_ref: np.ndarray, y_ref: np.ndarray) -> np.nda
     return np.interp(t, t_ref, y_ref)
 
 
+def compared_samples(
+    t: np.ndarray, y: np.ndarray, t_ref: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The times a result is compared at, and its values there: the samples of the coarser of
+    the two grids, so that neither side's linear interpolation enters the error. A result as
+    coarse as the reference or coarser is compared at its own samples inside the reference's
+    span; a finer one at the reference's times (exact where the grids coincide)."""
+    if (
+        len(t) > 1
+        and len(t_ref) > 1
+        and np.median(np.diff(t)) < np.median(np.diff(t_ref)) * (1 - 1e-9)
+    ):
+        return np.asarray(t_ref, float), np.interp(t_ref, t, y)
+    inside = (t >= t_ref[0] - 1e-12) & (t <= t_ref[-1] + 1e-12)
+    return t[inside], y[inside]
+
+
 def check_signal(
     name: str,
     t: np.ndarray,
@@ -158,8 +176,7 @@ def check_signal(
         raise ValidationError(
             f"{name}: the result covers {span}, the reference [{t_ref[0]:.6g}, {t_ref[-1]:.6g}] s"
         )
-    inside = (t >= t_ref[0] - 1e-12) & (t <= t_ref[-1] + 1e-12)
-    t, y = np.asarray(t, float)[inside], np.asarray(y, float)[inside]
+    t, y = compared_samples(t, np.asarray(y, float), t_ref)
     spacing = float(np.min(np.diff(t_ref))) if len(t_ref) > 1 else 0.0
     shifts = int(np.floor(time_tolerance / spacing + 1e-9)) if time_tolerance > 0 else 0
     best_error = np.full(len(t), np.inf)

@@ -2,8 +2,11 @@
 ``ehss validate`` derived from it (``<Model>_tol.csv``).
 
 The same FMU on the same inputs is run in every way a correct installation may differ
-(``VARIANTS``): the other hosts (libcosim, ecos's engine; ``ehss.validate_hosts``), the plant's
-integrator at a tenth of its ``rel_tol`` (for an FMU that has one), and the inputs moved by one
+(``VARIANTS``): the other hosts (libcosim, ecos's engine; ``ehss.validate_hosts``), for an FMU
+with an integrator (a ``rel_tol``: the plant) that integrator at a tenth of its ``rel_tol`` and
+the communication step halved with each input held over the reference's step (a continuous
+model gives the same result at any step; a sampled-data controller's step is its sample time, so
+it is not varied), and the inputs moved by one
 unit in the last place, alternately up and down, which stands for the roundoff of another numpy
 version, libm or CPU (the sgn-based differentiators and the sgn friction turn a last-bit
 difference into a visible one). The spread of a variable is its largest deviation from the
@@ -26,7 +29,7 @@ from ehss.validate import ValidationError, read_csv, read_opt, reference_files, 
 
 FACTOR = 4.0  # default band / measured spread (docs/hosts.md: the margins it leaves)
 INTEGRATOR = "rel_tol"  # a parameter that, if the FMU has it, is varied to a tenth
-VARIANTS = ("fmpy", "libcosim", "ecospy", "rel_tol/10", "roundoff")
+VARIANTS = ("fmpy", "libcosim", "ecospy", "rel_tol/10", "step/2", "roundoff")
 
 
 @dataclass
@@ -73,6 +76,18 @@ def _roundoff(inputs: np.ndarray | None) -> np.ndarray | None:
     return out
 
 
+def held(inputs: np.ndarray | None) -> np.ndarray | None:
+    """The inputs as a zero-order hold: each sample kept until the next one (every inner time
+    twice, the old value then the new one, which fmpy reads as a step)."""
+    if inputs is None:
+        return None
+    out = np.empty(2 * len(inputs) - 1, dtype=inputs.dtype)
+    out["time"] = np.repeat(inputs["time"], 2)[1:]
+    for name in inputs.dtype.names[1:]:
+        out[name] = np.repeat(inputs[name], 2)[:-1]
+    return out
+
+
 def _start_values(fmu: Path) -> dict[str, float]:
     from fmpy import read_model_description
 
@@ -112,6 +127,12 @@ def measure(
                     skipped[variant] = f"{fmu.name} has no {INTEGRATOR}"
                     continue
                 run = simulate(fmu, inputs, opts, names, {INTEGRATOR: starts[INTEGRATOR] / 10})
+            elif variant == "step/2":
+                if INTEGRATOR not in starts:
+                    skipped[variant] = f"{fmu.name} is sampled-data (no {INTEGRATOR})"
+                    continue
+                half = dict(opts) | {"StepSize": opts["StepSize"] / 2}
+                run = simulate(fmu, held(inputs), half, names)[::2]
             else:
                 run = simulate(fmu, _roundoff(inputs), opts, names)
         except (ImportError, OSError) as err:  # a host that is not installed here

@@ -7,7 +7,9 @@ Prints two tables for the FMUs in ``--fmus`` against their shipped references:
    ``--change`` (default 1 %), the verdict under the default band, how many variables fail and
    the largest ratio max |error| / band (above 1: outside);
 2. host changes: the same FMU on the same inputs in libcosim and ecos's engine, recorded every
-   step and every second step (a 2 ms output interval), and, with ``--python``, in another
+   step and every second step (a 2 ms output interval), the plant at a 0.5 ms and a 0.25 ms
+   communication step with its input held, its rel_tol at a tenth and at ten times its default,
+   and, with ``--python``, in another
    interpreter (e.g. a virtual environment with another numpy and fmpy), each with its verdict
    and largest ratio.
 
@@ -30,8 +32,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ehss.reference import REFERENCE_DIR, write_csv  # noqa: E402
-from ehss.validate import Tolerance, VariableCheck, read_csv, read_opt, validate_fmu  # noqa: E402
+from ehss.validate import (  # noqa: E402
+    Tolerance,
+    VariableCheck,
+    read_csv,
+    read_opt,
+    simulate,
+    validate_fmu,
+)
 from ehss.validate_hosts import run_on  # noqa: E402
+from ehss.validate_spread import held  # noqa: E402
 
 PARAMETERS = {
     "EhssPlant": (
@@ -117,7 +127,14 @@ def host_changes(fmus: Path, model: str, python: str | None) -> list[str]:
             checks = validate_fmu(fmu, result=csv)
             lines.append(row(f"{model} in {host}, output every {every} ms", checks, model))
         starts = {v.name: v.start for v in read_model_description(str(fmu)).modelVariables}
-        if "rel_tol" in starts:
+        if "rel_tol" in starts:  # a continuous model: other communication steps, inputs held
+            for divisor in (2, 4):
+                step = opts["StepSize"] / divisor
+                run = simulate(fmu, held(read_csv(inputs)), dict(opts) | {"StepSize": step}, names)
+                csv = Path(tmp) / f"step_{divisor}.csv"
+                write_csv(csv, {n: run[n] for n in ("time", *names)}, digits=None)
+                label = f"{model} at a {step * 1e3:g} ms step, inputs held"
+                lines.append(row(label, validate_fmu(fmu, result=csv), model))
             default = float(starts["rel_tol"])
             for rel_tol in (default / 10, default * 10):
                 checks = validate_fmu(fmu, start_values={"rel_tol": rel_tol})

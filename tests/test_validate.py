@@ -30,9 +30,10 @@ from ehss.validate import (
     read_csv,
     read_opt,
     read_tolerances,
+    simulate,
 )
 from ehss.validate_hosts import run_on
-from ehss.validate_spread import FACTOR, Spread, write_tolerances
+from ehss.validate_spread import FACTOR, Spread, held, write_tolerances
 
 MODELS = [spec.model_identifier for spec in FMUS]
 
@@ -203,6 +204,22 @@ def test_another_host_or_output_interval_passes_the_default_band(
         assert len(read_csv(csv)) == 1001
 
 
+def test_the_plant_at_half_the_step_passes_the_default_band(
+    fmu_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A continuous model at a 0.5 ms communication step, its input held over each 1 ms sample
+    (what the reference's input means), passes: compared at the reference's 1 ms times."""
+    fmu = fmu_dir / "EhssPlant.fmu"
+    names = ["theta", "omega", "p_L", "theta_true"]
+    opts = read_opt(REFERENCE_DIR / "EhssPlant_ref.opt") | {"StepSize": 5e-4}
+    run = simulate(fmu, held(read_csv(REFERENCE_DIR / "EhssPlant_in.csv")), opts, names)
+    assert len(run) == 4001
+    csv = tmp_path / "half.csv"
+    write_csv(csv, {n: run[n] for n in ("time", *names)}, digits=None)
+    assert main(["validate", str(fmu), "--result", str(csv)]) == 0
+    assert "of 2001 samples" in capsys.readouterr().out
+
+
 def test_the_other_hosts_apply_start_values_as_fmpy_does(fmu_dir: Path) -> None:
     fmu = fmu_dir / "EhssPlant.fmu"
     inputs = read_csv(REFERENCE_DIR / "EhssPlant_in.csv")
@@ -310,11 +327,14 @@ def test_time_tolerance_forgives_a_shifted_event() -> None:
     assert check_signal("s", t, late, t, ref, atol=1e-6, time_tolerance=0.002).passed
 
 
-def test_a_coarser_result_is_compared_at_its_own_samples() -> None:
+def test_the_coarser_grid_is_compared() -> None:
     t_ref = np.linspace(0.0, 1.0, 1001)
     ref = np.sin(40 * t_ref)  # linear interpolation of it at 2 ms would be off by ~2e-4
     t = t_ref[::2]
     assert check_signal("s", t, np.sin(40 * t), t_ref, ref, atol=1e-12).passed
+    fine = np.linspace(0.0, 1.0, 2001)  # a finer result: compared at the reference's times
+    check = check_signal("s", fine, np.sin(40 * fine), t_ref, ref, atol=1e-12)
+    assert check.passed and check.samples == 1001
 
 
 def test_tube_keeps_the_cross_tool_criterion() -> None:
