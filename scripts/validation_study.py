@@ -16,6 +16,10 @@ Prints two tables for the FMUs in ``--fmus`` against their shipped references:
     .venv/bin/python scripts/validation_study.py
     .venv/bin/python scripts/validation_study.py --python /path/to/other/venv/bin/python
     .venv/bin/python scripts/validation_study.py --models ArcController --parameters lam
+    .venv/bin/python scripts/validation_study.py --plant-steps
+
+``--plant-steps`` prints only the plant, its input held, at steps of 1 to 1/8 ms and rel_tol 1e-6
+and 1e-7 against its converged solution (1 ms, rel_tol 1e-10).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from fmpy import read_model_description
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -153,6 +158,35 @@ def host_changes(fmus: Path, model: str, python: str | None) -> list[str]:
     return lines
 
 
+def plant_steps(fmus: Path) -> list[str]:
+    """The plant, input held, at 1, 1/2, 1/4, 1/8 ms steps and rel_tol 1e-6, 1e-7, against the
+    converged solution (1 ms, rel_tol 1e-10): max |error| of omega (with its time) and theta."""
+    fmu = fmus / "EhssPlant.fmu"
+    inputs = held(read_csv(REFERENCE_DIR / "EhssPlant_in.csv"))
+    opts = read_opt(REFERENCE_DIR / "EhssPlant_ref.opt")
+    names = ["theta", "omega"]
+    converged = simulate(fmu, inputs, opts, names, {"rel_tol": 1e-10})
+    head = [
+        "step [ms]",
+        "rel_tol",
+        "omega: max error [rad/s]",
+        "at t [s]",
+        "theta: max error [rad]",
+    ]
+    lines = ["| " + " | ".join(head) + " |", "| --- " * len(head) + "|"]
+    for divisor in (1, 2, 4, 8):
+        for rel_tol in (1e-6, 1e-7):
+            step = dict(opts) | {"StepSize": opts["StepSize"] / divisor}
+            run = simulate(fmu, inputs, step, names, {"rel_tol": rel_tol})[::divisor]
+            omega = np.abs(run["omega"] - converged["omega"])
+            theta = float(np.max(np.abs(run["theta"] - converged["theta"])))
+            k = int(np.argmax(omega))
+            cells = [f"{1 / divisor:g}", f"{rel_tol:g}", f"{omega[k]:.3g}",
+                     f"{converged['time'][k]:.3f}", f"{theta:.3g}"]  # fmt: skip
+            lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--fmus", default=str(ROOT / "fmus"), help="folder of the built FMUs")
@@ -161,7 +195,13 @@ def main() -> None:
     parser.add_argument("--change", type=float, default=0.01, help="relative change (0.01: 1 %%)")
     parser.add_argument("--python", help="also run in this interpreter (needs numpy and fmpy)")
     parser.add_argument("--no-hosts", action="store_true", help="only the perturbations")
+    parser.add_argument(
+        "--plant-steps", action="store_true", help="only the plant's step and rel_tol table"
+    )
     args = parser.parse_args()
+    if args.plant_steps:
+        print("\n".join(plant_steps(Path(args.fmus))))
+        return
     head = ["run", "verdict", "failing", "worst variable", "its max error / band",
             "theta (plant) or u (ARC): max error / band"]  # fmt: skip
     print("| " + " | ".join(head) + " |\n" + "| --- " * len(head) + "|")
