@@ -474,3 +474,16 @@ def test_example_workflow_runs_the_ci_job_on_the_fmu_it_fetches() -> None:
     assert f"examples/ci/validate_fmu.sh {fmu} validation" in runs
     upload = next(step for step in steps if step.get("uses", "").startswith("actions/upload"))
     assert upload["if"] == "always()" and upload["with"]["path"] == "validation/"
+
+
+def test_validation_study_prints_its_table(fmu_dir: Path) -> None:
+    """scripts/validation_study.py on one parameter (smoke test of the docs' table)."""
+    script = Path(__file__).resolve().parents[1] / "scripts" / "validation_study.py"
+    args = ["--fmus", str(fmu_dir), "--models", "ArcController", "--parameters", "eta2"]
+    proc = subprocess.run(
+        [sys.executable, str(script), *args, "--no-hosts"], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows = proc.stdout.splitlines()
+    assert len(rows) == 3 and rows[2].startswith("| ArcController eta2 = ")
+    assert rows[2].split(" | ")[1] == "FAIL"
