@@ -12,8 +12,7 @@ Order of one step at t_k with dt = t_k - t_{k-1}:
  1. x3 = D_m p_L / J (11); differentiators (27), (28) over dt -> x2_bar, x2_bar', x3_bar'; by
     default (``diff_known_input`` = 1) (27) takes the part of theta'' that is measured or
     modelled, x3 + f1_hat (f1_hat of step k-1), as a known input (docs/deviations.md, "Eq. (27)
-    with its known input"); ``diff_known_input`` = 2 also gives (28) f2_hat + g2_hat u_{k-1} +
-    G1_hat;
+    with its known input");
  2. e1, e2 (44), s (14); activations h(x), h(O) with x = [x1, x2_bar, x3] and
     O = [x1, x2_bar, x3, u_{k-1}] (32), one vector per input set shared by its networks;
  3. network outputs (33), (39), (46) with the current weights; DOBs (37) over dt with the
@@ -36,12 +35,10 @@ from __future__ import annotations
 import copy
 import math
 
-import numpy as np
-
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
 from controller_fmu.levant import LevantDifferentiator
-from controller_fmu.rbf import RbfLayer, RbfLayer1D, RbfNetwork, graded_centres, halton_centres
+from controller_fmu.rbf import RbfLayer, RbfNetwork, halton_centres
 from controller_fmu.trajectories import Reference
 from fmu_support.params import resolve
 
@@ -74,59 +71,33 @@ class ArcController:
         self.layer_o = RbfLayer(
             halton_centres(n, 4, p["rbf_span"]), p["rbf_width"], offsets, scales
         )
-        # f1 of (12) is a function of the velocity alone: optionally its own 1-D graded layer
-        # or, f1_desired = 1, on the desired velocity x1d' (a desired-trajectory regressor)
-        self.f1_desired = 0.5 <= p["f1_desired"] < 1.5
-        # f1_desired = 2: a desired-compensation Coulomb term theta_c tanh(x1d'/c_min) beside
-        # the f1 network of (36) (Yao's DCARC regressor), theta_c' = gamma_f1d tanh(.) d1_hat
-        self.f1_coulomb = p["f1_desired"] >= 1.5
-        self.theta_c = p["f1_coulomb0"]
-        self.f1_graded = p["f1_layout"] >= 0.5 or self.f1_desired
-        if self.f1_graded:
-            centres, widths = graded_centres(n if n % 2 else n + 1, p["f1_c_min"], 2.0 * amp * w)
-            self.layer_f1: RbfLayer1D | None = RbfLayer1D(centres, widths)
-            self._f1_centres = centres
-            self._f1_inv_b2 = 1.0 / widths**2
-            n_f1 = centres.size
-        else:
-            self.layer_f1 = None
-            n_f1 = n
-        f1_bound = p["W_f1_max_fraction"] * self._x3_per_pa * p["P_s"]
-        if self.f1_desired:  # learns from the d1 observer's output: W' = gamma h d1_hat - Gamma W
-            self.net_f1 = RbfNetwork(n_f1, p["gamma_f1d"], p["Gamma_f1d"], bound=f1_bound)
-        else:
-            self.net_f1 = RbfNetwork(n_f1, p["gamma_f1"], p["Gamma_f1"], bound=f1_bound)
+        self.net_f1 = RbfNetwork(n, p["gamma_f1"], p["Gamma_f1"])
         self.net_df1 = RbfNetwork(n, p["gamma_df1"], p["Gamma_df1"])
         self.net_f2 = RbfNetwork(n, p["gamma_f2"], p["Gamma_f2"])
         self.net_g2 = RbfNetwork(n, p["gamma_g2"], p["Gamma_g2"])
         self.net_G1 = RbfNetwork(n, p["gamma_G1"], p["Gamma_G1"])
         self.net_G2 = RbfNetwork(n, p["gamma_G2"], p["Gamma_G2"])
         substeps = int(p["diff_substeps"])
-        # diff_known_input >= 1: theta'' = x3 + f1_hat + (the d1 residual), the known part on
-        # line 1 of (27); >= 2 also x3' = f2_hat + g2_hat u + G1_hat + (the d2 residual) on line 0
-        # of (28)
+        # diff_known_input = 1: theta'' = x3 + f1_hat + (the d1 residual), the known part on
+        # line 1 of (27)
         self.known_theta = p["diff_known_input"] >= 0.5
-        self.known_x3 = p["diff_known_input"] >= 1.5
         self.diff_theta = LevantDifferentiator(
             (p["zeta1"], p["zeta2"], p["zeta3"], p["zeta4"]),
             substeps,
             1 if self.known_theta else None,
         )
-        self.diff_x3 = LevantDifferentiator(
-            (p["xi1"], p["xi2"], p["xi3"]), substeps, 0 if self.known_x3 else None
-        )
+        self.diff_x3 = LevantDifferentiator((p["xi1"], p["xi2"], p["xi3"]), substeps)
         self.dob1_order = int(p["dob1_order"])
         self.dob1 = (
-            Type2DisturbanceObserver(p["kappa1"], p["dob_rate_bound1"])
+            Type2DisturbanceObserver(p["kappa1"])
             if self.dob1_order == 2
             else DisturbanceObserver(p["kappa1"])
         )
         self.dob2 = (
-            Type2DisturbanceObserver(p["kappa2"], p["dob_rate_bound2"])
+            Type2DisturbanceObserver(p["kappa2"])
             if int(p["dob2_order"]) == 2
             else DisturbanceObserver(p["kappa2"])
         )
-        self._stick_band = p["dob_stick_band"]
         # RBF-SMC (use_dob = 0) with delay compensation: the observers (37) run beside the law,
         # which never reads them, so that predict_measurements has d1 and d2 (enable_prediction)
         self.observe_for_prediction = self.use_dob
@@ -142,18 +113,14 @@ class ArcController:
         self.dob2.reset()
         self.t_prev: float | None = None
         self.u = 0.0  # the output held over the last interval (used by O and (37))
-        # diff_known_input: the previous step's network outputs and x3 (the known inputs are
-        # the network outputs of step k-1 with x3 on the straight line from x3_{k-1} to x3_k)
+        # diff_known_input: the previous step's f1 output and x3 (the known input is f1_hat of
+        # step k-1 with x3 on the straight line from x3_{k-1} to x3_k)
         self._f1_prev = 0.0
-        self._f2_G1_prev = 0.0  # f2_hat + G1_hat
-        self._g2_net_prev = 0.0
         self._x3_prev_sample = 0.0
-        self._p_L_prev = 0.0
         self.u_unsat = 0.0
         self._sample = (0.0, 0.0)  # the latest (theta, p_L)
         self._observed = (0.0, 0.0)  # the observers' d1_hat, d2_hat at the latest sample
         self.diag: dict[str, float] = dict.fromkeys(self.diagnostic_names(), 0.0)
-        self.theta_c = self.params["f1_coulomb0"]
 
     def networks(self) -> tuple[RbfNetwork, ...]:
         """The six networks f1, f1', f2, g2, G1, G2."""
@@ -194,10 +161,6 @@ class ArcController:
         p = self.params
         return self._g2_coef * math.sqrt(max(p["P_s"] - math.tanh(p["c_v"] * u) * p_L, 0.0))
 
-    def _g2_model(self, p_L: float, u: float) -> float:
-        """g2_hat at (p_L, u) with the previous step's g2 network output and the floor."""
-        return max(self.g2_nominal(p_L, u) + self._g2_net_prev, self._g2_min)
-
     def step(self, t: float, theta: float, p_L: float) -> float:
         """One sampled-data step at time t with the measured theta [rad] and p_L [Pa]; returns u."""
         p = self.params
@@ -208,7 +171,6 @@ class ArcController:
         self._sample = (theta, p_L)
         # 1. differentiators (27), (28)
         omega_prev = self.diff_theta.z[1]
-        x3_prev = self.diff_x3.z[0]
         # their next states estimate the unknown parts: the known parts are added back
         if self.known_theta:
             f1_prev = self._f1_prev
@@ -218,22 +180,12 @@ class ArcController:
         else:
             z = self.diff_theta.update(theta, dt)
             omega_est, acc_est = z[1], z[2]
-        if self.known_x3:
-            u_held = self.u
-            known_x3_prev = self._f2_G1_prev + self._g2_model(self._p_L_prev, u_held) * u_held
-            known_x3 = self._f2_G1_prev + self._g2_model(p_L, u_held) * u_held
-            v = self.diff_x3.update(x3, dt, known_x3_prev, known_x3)
-            x3_rate = v[1] + known_x3
-        else:
-            v = self.diff_x3.update(x3, dt)
-            x3_rate = v[1]
+        v = self.diff_x3.update(x3, dt)
+        x3_rate = v[1]
         self._x3_prev_sample = x3
-        self._p_L_prev = p_L
         # the velocity form of (37): the interval's change of the estimate in place of its rate
         vel_form = p["dob1_rate"] >= 0.5 and dt > 0.0
         acc_dob = (omega_est - omega_prev) / dt if vel_form else acc_est
-        x3_form = p["dob2_rate"] >= 0.5 and dt > 0.0
-        x3_rate_dob = (v[0] - x3_prev) / dt if x3_form else x3_rate
         # 2. errors and surface (14), (44): e2 from the velocity estimate
         xd, vd, ad, jd = self.reference.derivatives(t)
         e1 = theta - xd
@@ -242,28 +194,11 @@ class ArcController:
         # 2. shared activation vectors of the two input sets (32)
         u_prev = self.u
         hx = self.layer_x.activate((theta, omega_est, x3))
-        if self.f1_desired:
-            h1 = self.layer_f1.activate(vd)
-        elif self.layer_f1 is not None:
-            h1 = self.layer_f1.activate(omega_est)
-        else:
-            h1 = hx
         ho = self.layer_o.activate((theta, omega_est, x3, u_prev))
         # 3. outputs (33), (39), (46) and observers (37)
         nf1 = self.net_f1
-        f1_hat = nf1.output(h1)
+        f1_hat = nf1.output(hx)
         df1_hat = self.net_df1.output(hx)
-        if self.f1_desired:  # d/dt W^T h(x1d') = x1d'' W^T h', h_j' = h_j (c_j - x1d') / b_j^2
-            f1_rate = ad * float(
-                np.dot(nf1.weights, h1 * (self._f1_centres - vd) * self._f1_inv_b2)
-            )
-        else:
-            f1_rate = 0.0
-        if self.f1_coulomb:
-            c_min = p["f1_c_min"]
-            s_c = math.tanh(vd / c_min)
-            f1_hat += self.theta_c * s_c
-            f1_rate += self.theta_c * (1.0 - s_c * s_c) * ad / c_min
         f2_hat = self.net_f2.output(hx)
         g2_nom = self.g2_nominal(p_L, u_prev)
         # floor of Assumption 2 at the nominal g2 of p_L = 0 (g2_nom itself is 0 at p_L = P_s)
@@ -273,11 +208,8 @@ class ArcController:
         G2_hat = self.net_G2.output(ho)
         if self.observe_for_prediction:
             r1 = acc_dob - x3 - f1_hat
-            if isinstance(self.dob1, Type2DisturbanceObserver):
-                d1_obs = self.dob1.update(r1, dt, abs(omega_est) < self._stick_band)
-            else:
-                d1_obs = self.dob1.update(r1, dt)
-            d2_obs = self.dob2.update(x3_rate_dob - f2_hat - g2_hat * u_prev - G1_hat, dt)
+            d1_obs = self.dob1.update(r1, dt)
+            d2_obs = self.dob2.update(x3_rate - f2_hat - g2_hat * u_prev - G1_hat, dt)
             self._observed = (d1_obs, d2_obs)
         if self.use_dob:
             d1_hat, d2_hat = self._observed
@@ -293,13 +225,7 @@ class ArcController:
         # 5. adaptation laws (36), (40), (47), used from the next step on
         # the observer's gain on f1_hat in d1_hat' (37): 1/kappa1, or l1 = 2/kappa1 (type 2)
         kappa1_term = self.dob1_order / p["kappa1"] if self.use_dob else 0.0
-        if self.f1_coulomb and dt > 0.0:  # exact for the held drive: theta' = gamma s_c d1_hat
-            self.theta_c += p["gamma_f1d"] * s_c * d1_hat * dt
-        nf1 = self.net_f1
-        if self.f1_desired:  # the slow part of the lumped f1 + d1 that repeats with x1d'
-            nf1.adapt(h1, nf1.gamma * d1_hat, dt)
-        else:
-            nf1.adapt(h1, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
+        nf1.adapt(hx, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
         self.net_df1.adapt(hx, self.net_df1.gamma * sigma, dt)
         self.net_f2.adapt(hx, self.net_f2.gamma * sigma, dt)
         self.net_g2.adapt(ho, 0.5 * self.net_g2.gamma * sigma * u_prev, dt)
@@ -313,15 +239,12 @@ class ArcController:
             - 0.5 * G2_hat
             - d2_hat
             - df1_hat
-            - f1_rate
             - d1_rate
             + jd
             - (lam + k) * (x3 + f1_hat + d1_hat - ad)
             - k * lam * e2
         )
         self._f1_prev = f1_hat
-        self._f2_G1_prev = f2_hat + G1_hat
-        self._g2_net_prev = g2_net
         u_eq = numerator / g2_hat
         phi = p["phi"]
         if phi > 0.0:
@@ -383,8 +306,8 @@ class ArcController:
         parameters, the reference and the RBF layers (centres, widths; their activation buffers
         are refilled at the start of every step). For the delay compensation's look-ahead step
         (controller_fmu/delay.py): 40 % cheaper than ``copy.deepcopy``, the same arithmetic."""
-        shared = (self.params, self.reference, self.layer_x, self.layer_o, self.layer_f1)
-        return copy.deepcopy(self, {id(obj): obj for obj in shared if obj is not None})
+        shared = (self.params, self.reference, self.layer_x, self.layer_o)
+        return copy.deepcopy(self, {id(obj): obj for obj in shared})
 
     def diagnostics(self) -> dict[str, float]:
         """The latest step's diagnostic values (theta_ref, e1, omega_est, sigma, d1_hat, ...)."""

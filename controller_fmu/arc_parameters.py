@@ -15,7 +15,7 @@ from fmu_support.params import Param, non_negative, positive
 # Lipschitz constants of the plain differentiators (docs/deviations.md, "Differentiator gains"):
 # the sampling-error scale L T^2 of the estimated derivative at T = 1 ms is 1e-4 of the amplitude
 # of the disturbance (61) acting on it: theta'' (d1 = 1.5e3 rad/s2) and x3' (d2 = 1e6 rad/s3).
-# (28) is plain by default; the plain (27) is kept by the RBF-SMC and the previous defaults.
+# (28) is always plain; the plain (27) is the plain estimator's and the RBF-SMC's.
 L_THETA_PLAIN = 1.5e5  # [rad/s4], bound on |theta^(4)| for the plain (27)
 L_X3 = 1e8  # [rad/s5], bound on |x3^(3)| for (28)
 _XI = levant_gains(2, L_X3)
@@ -26,7 +26,7 @@ _XI = levant_gains(2, L_X3)
 # surface loop (15), so the observers stay slower than the loop they feed: kappa = 2.06 / k.
 K_SURFACE = 150.0
 KAPPA_TYPE2 = math.sqrt(2.0 + math.sqrt(5.0)) / K_SURFACE  # 13.7 ms
-# The d1 observer in the velocity form of (37) behind the plain (27) (the session-2 default):
+# The d1 observer in the velocity form of (37) behind the plain (27) (the plain estimator):
 # the type-2 observer with the printed first-order observer's high-frequency gain,
 # l1 = 2 / kappa1 = 1 / kappa_printed (kappa_printed = 5 ms); docs/deviations.md
 KAPPA_PRINTED = 0.005
@@ -40,13 +40,6 @@ KAPPA1_VELOCITY = 2.0 * KAPPA_PRINTED  # 10 ms
 D1_BOUND = 1.5e3  # [rad/s2], amplitude of d1 in (61) (Assumption 3)
 L_THETA = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as printed
 _ZETA = levant_gains(3, L_THETA)
-# diff_known_input = 2 (an option): (28) with f2_hat + g2_hat u + G1_hat as its known input,
-# L by the same rule from d2's bound and kappa2
-D2_BOUND = 1e6  # [rad/s3], amplitude of d2 in (61)
-L_X3_KNOWN = D2_BOUND / KAPPA_TYPE2**2  # 5.3e9 rad/s5, kappa2 = 13.7 ms
-X3_KNOWN_INPUT: dict[str, float] = {"diff_known_input": 2} | {
-    f"xi{i + 1}": g for i, g in enumerate(levant_gains(2, L_X3_KNOWN))
-}
 
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
@@ -87,12 +80,12 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "-",
         "1",
         1,
-        "known inputs of the differentiators (Levant's differentiator with a known input): 1 = "
-        "(27) takes x3 + f1_hat as the known part of theta'', so its acceleration state "
-        "estimates the d1 residual of (37); 2 = also (28) takes f2_hat + g2_hat u + G1_hat as "
-        "the known part of x3'; 0 = (27), (28) as printed, on theta and x3 alone",
+        "known input of the differentiator (27) (Levant's differentiator with a known input): "
+        "1 = (27) takes x3 + f1_hat as the known part of theta'', so its acceleration state "
+        "estimates the d1 residual of (37); 0 = (27) as printed, on theta alone (the plain "
+        "estimator)",
         lower=0,
-        upper=2,
+        upper=1,
         integer=True,
     ),
     Param(
@@ -129,74 +122,6 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         lower=0,
         upper=1,
         integer=True,
-    ),
-    Param(
-        "dob2_rate",
-        "-",
-        "1",
-        0,
-        "x3_bar' in the d2 observer (37): 0 = the rate estimate v2 of (28); 1 = the "
-        "derivative of the x3 estimate v1 over the sampling interval",
-        lower=0,
-        upper=1,
-        integer=True,
-    ),
-    Param(
-        "f1_layout",
-        "-",
-        "1",
-        0,
-        "f1 network input: 0 = x = [x1, x2_bar, x3] on the Halton layout; 1 = x2_bar alone on "
-        "a graded 1-D layout dense near zero velocity (f1 of (12) depends on x2 only)",
-        lower=0,
-        upper=1,
-        integer=True,
-    ),
-    Param(
-        "f1_desired",
-        "-",
-        "1",
-        0,
-        "1: the f1 network on the desired velocity x1d' (graded 1-D layout), learning the part "
-        "of d1_hat that repeats with x1d', W' = gamma_f1d h d1_hat - Gamma_f1d W; its rate "
-        "x1d'' W^T h' enters (43) beside the f1' network (0: the f1 network of (36)); 2: the "
-        "f1 network of (36) plus a desired-compensation Coulomb term theta_c tanh(x1d'/f1_c_min), "
-        "theta_c' = gamma_f1d tanh(x1d'/f1_c_min) d1_hat",
-        lower=0,
-        upper=2,
-        integer=True,
-    ),
-    non_negative(
-        "gamma_f1d",
-        "-",
-        "1/s",
-        5.0,
-        "learning rate of the desired-velocity f1 network (f1_desired = 1) or of theta_c (2)",
-    ),
-    Param(
-        "f1_coulomb0",
-        "theta_c0",
-        "rad/s2",
-        0.0,
-        "f1_desired = 2: initial value of the Coulomb term theta_c (friction opposes motion, so "
-        "a friction level F [N.m] is -F/J)",
-        lower=-1e5,
-        upper=1e5,
-    ),
-    non_negative("Gamma_f1d", "-", "1/s", 1e-7, "leakage of the desired-velocity f1 network"),
-    positive(
-        "f1_c_min",
-        "-",
-        "rad/s",
-        0.005,
-        "innermost centre spacing of the graded f1 layout (half the Stribeck velocity scale)",
-    ),
-    non_negative(
-        "W_f1_max_fraction",
-        "-",
-        "1",
-        0.0,
-        "projection bound of each f1 weight as a fraction of D_m P_s / J (0: no projection)",
     ),
     non_negative("gamma_f1", "gamma_f1", "-", 0.15, "learning rate of the f1 network, (36)"),
     non_negative("gamma_df1", "gamma_df1", "-", 0.2, "learning rate of the f1' network, (36)"),
@@ -249,30 +174,6 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         lower=1,
         upper=2,
         integer=True,
-    ),
-    non_negative(
-        "dob_rate_bound1",
-        "delta_1",
-        "rad/s3",
-        0.0,
-        "type-2 d1 observer: its rate state q is projected onto |q| <= delta_1, the bound of "
-        "Assumption 3 on |d1'| (0: no projection)",
-    ),
-    non_negative(
-        "dob_rate_bound2",
-        "delta_2",
-        "rad/s4",
-        0.0,
-        "type-2 d2 observer: its rate state q is projected onto |q| <= delta_2, the bound of "
-        "Assumption 3 on |d2'| (0: no projection)",
-    ),
-    non_negative(
-        "dob_stick_band",
-        "-",
-        "rad/s",
-        0.0,
-        "type-2 d1 observer: its rate state q is frozen while |x2_bar| is below this band (a "
-        "stuck load; 0: never frozen)",
     ),
     Param(
         "use_dob",
@@ -328,12 +229,12 @@ PRINTED_ARC: dict[str, float] = {
     "Gamma_f1": 1e3,
 }
 
-# (27) without its known input, with its own Lipschitz constant (the session-2 differentiator)
+# (27) without its known input, with its own Lipschitz constant (the plain differentiator)
 PLAIN_DIFFERENTIATOR: dict[str, float] = {"diff_known_input": 0} | {
     f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, L_THETA_PLAIN))
 }
 
-# The session-2 default: the plain (27), the d1 line in the velocity form at kappa1 = 10 ms
+# The plain estimator: the plain (27), the d1 line in the velocity form at kappa1 = 10 ms
 # (scripts/arc_study.py --plain)
 PLAIN_VELOCITY_FORM: dict[str, float] = PLAIN_DIFFERENTIATOR | {"kappa1": KAPPA1_VELOCITY}
 
@@ -344,23 +245,6 @@ RBF_SMC: dict[str, float] = PLAIN_VELOCITY_FORM | {
     "use_dob": 0,
     "eta1": 1500.0,
     "sigma_from_model": 0,
-}
-
-# The first-order observers (37) as printed, with the rest of the final gains: the previous
-# default, kept for comparison (scripts/arc_study.py --first-order)
-FIRST_ORDER_DOB: dict[str, float] = PLAIN_DIFFERENTIATOR | {
-    "dob1_rate": 0,
-    "dob1_order": 1,
-    "dob2_order": 1,
-    "kappa1": 0.005,
-    "kappa2": 0.005,
-}
-
-# The type-2 observers with the acceleration estimate z2 of (27) in the d1 residual and
-# kappa1 = kappa2 = 13.7 ms: the previous default (scripts/arc_study.py --acceleration-form)
-ACCELERATION_FORM_DOB: dict[str, float] = PLAIN_DIFFERENTIATOR | {
-    "dob1_rate": 0,
-    "kappa1": KAPPA_TYPE2,
 }
 
 

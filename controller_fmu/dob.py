@@ -59,19 +59,14 @@ class Type2DisturbanceObserver:
     A = [[-l1, -1], [l2, 0]], a double eigenvalue -w (w = 1/kappa). Its exponential in closed
     form, exp(A t) = e^{-w t} (I + (A + w I) t), integrates the step exactly for any dt.
 
-    ``rate_bound`` > 0 projects q onto [-rate_bound, rate_bound] after each step: Assumption 3
-    bounds |d'|, so q may be confined to that bound (a projection of the rate estimate onto
-    its known set). ``rate`` is d_hat' = q + l1 (r - d_hat) at the latest residual, for (43).
+    ``rate`` is d_hat' = q + l1 (r - d_hat) at the latest residual, for (43).
     """
 
-    def __init__(self, kappa: float, rate_bound: float = 0.0) -> None:
+    def __init__(self, kappa: float) -> None:
         if not kappa > 0.0:
             raise ValueError(f"kappa = {kappa!r} s must be positive")
-        if not rate_bound >= 0.0:
-            raise ValueError(f"rate_bound = {rate_bound!r} must be non-negative")
         self.kappa = float(kappa)
         self.w = 1.0 / self.kappa
-        self.rate_bound = float(rate_bound)
         self.d_hat = 0.0
         self.q = 0.0
         self.rate = 0.0
@@ -98,22 +93,12 @@ class Type2DisturbanceObserver:
             self._dt = dt
         return self._phi
 
-    def update(self, residual: float, dt: float, freeze: bool = False) -> float:
-        """Over dt with the residual held: returns the new d_hat. ``freeze`` holds q (its
-        input l2 e is switched off), leaving d_hat' = q + l1 e, a first-order lag around q."""
+    def update(self, residual: float, dt: float) -> float:
+        """Over dt with the residual held: returns the new d_hat."""
         if dt > 0.0:
             e = residual - self.d_hat
-            q = self.q
-            if freeze:
-                decay = math.exp(-2.0 * self.w * dt)  # e' = -q - l1 e with q constant
-                e_inf = -q / (2.0 * self.w)
-                e = e_inf + (e - e_inf) * decay
-            else:
-                a11, a12, a21, a22 = self.transition(dt)
-                e, q = a11 * e + a12 * q, a21 * e + a22 * q
-                bound = self.rate_bound
-                if bound > 0.0:
-                    q = bound if q > bound else -bound if q < -bound else q
+            a11, a12, a21, a22 = self.transition(dt)
+            e, q = a11 * e + a12 * self.q, a21 * e + a22 * self.q
             self.d_hat = residual - e
             self.q = q
         self.rate = self.q + 2.0 * self.w * (residual - self.d_hat)

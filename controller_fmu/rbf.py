@@ -86,50 +86,6 @@ class RbfLayer:
         return h
 
 
-def graded_centres(n_nodes: int, c_min: float, c_max: float) -> tuple[np.ndarray, np.ndarray]:
-    """Centres and widths of a 1-D layout of eq. (30) dense near zero: 0 and +-c_min r^i.
-
-    For n = 2 m + 1 nodes the positive centres are c_i = c_min r^i, i = 0..m-1, with
-    r = (c_max / c_min)^(1/(m-1)); each node's width b_j (the b_j of (30)) is the distance to
-    its inner neighbour (c_min for the centre node and the first ring), so neighbouring
-    Gaussians overlap the same way at every scale. Used for the f1 network, whose input is the
-    velocity: the friction of (3)/(4) turns over within omega_s (or 1/c_f) of zero velocity and
-    is linear (viscous) out to the largest speed (docs/arc-model.md).
-    """
-    if n_nodes < 3 or n_nodes % 2 == 0:
-        raise ValueError(f"a graded layout needs an odd number of nodes >= 3, not {n_nodes}")
-    if not 0.0 < c_min < c_max:
-        raise ValueError("the graded layout needs 0 < c_min < c_max")
-    m = (n_nodes - 1) // 2
-    ratio = (c_max / c_min) ** (1.0 / (m - 1)) if m > 1 else 1.0
-    pos = c_min * ratio ** np.arange(m)
-    inner = np.concatenate(([c_min], np.diff(pos)))
-    centres = np.concatenate((-pos[::-1], [0.0], pos))
-    widths = np.concatenate((inner[::-1], [c_min], inner))
-    return centres, widths
-
-
-class RbfLayer1D:
-    """Eq. (30) on one input with a width b_j per node: h_j = exp(-(x - c_j)^2 / (2 b_j^2))."""
-
-    def __init__(self, centres: np.ndarray, widths: np.ndarray) -> None:
-        self.centres = np.ascontiguousarray(centres, dtype=float)
-        widths = np.ascontiguousarray(widths, dtype=float)
-        if widths.shape != self.centres.shape or np.any(widths <= 0.0):
-            raise ValueError("one positive width per centre is needed")
-        self._neg_inv_2b2 = -1.0 / (2.0 * widths**2)
-        self.h = np.zeros(self.centres.size)
-
-    def activate(self, x: float) -> np.ndarray:
-        """Eq. (30) at the scalar input x: fills and returns the activation vector h."""
-        h = self.h
-        np.subtract(self.centres, x, out=h)
-        np.multiply(h, h, out=h)
-        h *= self._neg_inv_2b2
-        np.exp(h, out=h)
-        return h
-
-
 class RbfNetwork:
     """Output (31) f_hat = W_hat^T h and a weight law of the form of (36), (40), (47):
 
@@ -139,18 +95,11 @@ class RbfNetwork:
     dt. The law is linear in W_hat, so it is integrated exactly:
     W_hat <- exp(-Gamma dt) W_hat + (1 - exp(-Gamma dt)) / Gamma * drive * h, stable for any
     Gamma dt (explicit Euler diverges for Gamma dt > 2, and the printed Gamma_f1 dt = 1).
-
-    With ``bound`` > 0 each weight is then projected onto [-bound, bound] (the projection
-    modification of adaptive control, Ioannou & Sun 1996, sec. 8.5): the weights stay bounded
-    without a leakage that forgets, so Gamma can be the paper's memory value 1e-7.
     """
 
-    def __init__(
-        self, n_nodes: int, gamma: float, leakage: float, w0: float = 0.0, bound: float = 0.0
-    ) -> None:
+    def __init__(self, n_nodes: int, gamma: float, leakage: float, w0: float = 0.0) -> None:
         self.gamma = float(gamma)
         self.leakage = float(leakage)
-        self.bound = float(bound)  # > 0: projection of every weight onto [-bound, bound]
         self.w0 = float(w0)
         self.weights = np.full(n_nodes, self.w0)
         self._tmp = np.zeros(n_nodes)
@@ -180,8 +129,6 @@ class RbfNetwork:
             w *= self._decay
         np.multiply(h, drive * self._gain, out=self._tmp)
         w += self._tmp
-        if self.bound > 0.0:  # projection onto the box |W_j| <= bound (keeps what is learned)
-            np.clip(w, -self.bound, self.bound, out=w)
 
     def weight_norm(self) -> float:
         """||W_hat||, the quantity plotted in the paper's Fig. 6."""

@@ -1,4 +1,4 @@
-"""The ARC study of issue 3: figures for slow/fast x c_f in {0, 100}, final and printed gains.
+"""The ARC study: figures for slow/fast x c_f in {0, 100}, final and printed gains.
 
 Runs the plant core and the ARC core in the plain closed loop (ehss.monolithic, Gauss-Seidel) and
 prints M_e, mu_e, sigma_e of |e1| (deg, eqs. (62)-(64)), max |u|, mean |du| and the chattering
@@ -9,9 +9,7 @@ index, then the controller core's step cost. Example:
     .venv/bin/python scripts/arc_study.py --rbf-smc       # the RBF-SMC configuration
     .venv/bin/python scripts/arc_study.py --set eta2=500  # one parameter changed
     .venv/bin/python scripts/arc_study.py --step 1e-4 --scaled   # gains scaled with the step
-    .venv/bin/python scripts/arc_study.py --first-order  # also the first-order observers (37)
-    .venv/bin/python scripts/arc_study.py --acceleration-form  # also the previous type-2 default
-    .venv/bin/python scripts/arc_study.py --plain        # also the plain (27) (session 2)
+    .venv/bin/python scripts/arc_study.py --plain        # also the plain estimator
     .venv/bin/python scripts/arc_study.py --l-theta 3e7  # (27)'s gains from one Lipschitz L
     .venv/bin/python scripts/arc_study.py --true-initial-rates  # diagnostic: the start transient
     .venv/bin/python scripts/arc_study.py --true-initial-rates d2  # only d2'(0), the cause
@@ -30,8 +28,6 @@ import numpy as np
 
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import (
-    ACCELERATION_FORM_DOB,
-    FIRST_ORDER_DOB,
     PLAIN_VELOCITY_FORM,
     PRINTED_ARC,
     step_scaled_gains,
@@ -200,19 +196,9 @@ def main(argv: list[str] | None = None) -> None:
         "--scaled", action="store_true", help="scale eta2, phi and the differentiators with --step"
     )
     parser.add_argument(
-        "--first-order",
-        action="store_true",
-        help="also the final gains with the first-order observers (37) as printed (kappa 5 ms)",
-    )
-    parser.add_argument(
-        "--acceleration-form",
-        action="store_true",
-        help="also the type-2 observers with the acceleration estimate in (37), kappa 13.7 ms",
-    )
-    parser.add_argument(
         "--plain",
         action="store_true",
-        help="also the plain differentiator (27) with kappa1 10 ms (the session-2 default)",
+        help="also the plain estimator: the plain differentiator (27) with kappa1 10 ms",
     )
     parser.add_argument(
         "--l-theta", type=float, metavar="L", help="(27)'s gains from one Lipschitz L [rad/s4]"
@@ -279,17 +265,8 @@ def main(argv: list[str] | None = None) -> None:
     table(title, overrides, true_initial_rates=args.true_initial_rates)
     if args.plain:
         table(
-            f"{name}, the plain differentiator (27), kappa1 10 ms (session 2)",
+            f"{name}, the plain estimator: plain (27), kappa1 10 ms",
             overrides | PLAIN_VELOCITY_FORM,
-        )
-    if args.first_order:
-        table(
-            f"{name}, final gains with the first-order observers (37)", overrides | FIRST_ORDER_DOB
-        )
-    if args.acceleration_form:
-        table(
-            f"{name}, final gains with the acceleration form of (37), kappa1 13.7 ms",
-            overrides | ACCELERATION_FORM_DOB,
         )
     if not args.no_printed:
         table(f"{name}, gains as printed", PRINTED_ARC)

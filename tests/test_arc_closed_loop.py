@@ -1,12 +1,12 @@
 """The ARC core in closed loop with the plant core (no FMI), and its core contract.
 
-Issue 3's targets (max |e1| <= 0.03 / 0.05 deg on the smoothed plant, 0.045 / 0.08 deg with true
+The accuracy targets (max |e1| <= 0.03 / 0.05 deg on the smoothed plant, 0.045 / 0.08 deg with true
 friction) are reached at the 1 kHz step on three cases and NOT on slow c_f = 100, whose miss is
 the start (the d2 observer's rate state meeting the onset of (61)); the assertions below are the
 targets where they are reached and otherwise what is honestly reached, with a margin
 (docs/deviations.md, "ARC results"). The default observers are the type-2 reading
-of (37) behind the differentiators (27), (28) with their known inputs; the first-order observers
-as printed and the plain differentiators are checked to stay options.
+of (37) behind the known-input differentiator (27) and the plain (28); the printed gains
+(first-order observers, plain differentiators) and the plain estimator are checked to stay presets.
 """
 
 from __future__ import annotations
@@ -26,9 +26,8 @@ from plant_fmu.model import EhssPlant
 
 # (27) with its known input, type-2 observers, the d1 line in the velocity form of (37) with
 # kappa1 = 5 ms, measured over 0-10 s at 1 ms (scripts/arc_study.py --stop 10): 0.0396 / 0.0490 /
-# 0.0531 / 0.0413 deg, mu_e 0.0021-0.0051 deg (the plain (27) with kappa1 = 10 ms, the session-2
-# default: 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e 0.005-0.015 deg; the first-order observers
-# (37): 0.243 / 0.170 / 0.268 / 0.258 deg)
+# 0.0531 / 0.0413 deg, mu_e 0.0021-0.0051 deg (the plain estimator, the plain (27) with kappa1 =
+# 10 ms: 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e 0.005-0.015 deg)
 MAX_ERROR_REACHED_DEG = 0.07
 MEAN_ERROR_REACHED_DEG = 0.01
 
@@ -56,7 +55,7 @@ def test_closed_loop_does_not_chatter(closed_loop):
 def test_closed_loop_tracks_within_the_reached_error(closed_loop):
     scenario, c_f, record, metrics = closed_loop
     assert metrics["max_deg"] < MAX_ERROR_REACHED_DEG
-    if (scenario, c_f) != ("slow", 100.0):  # three of issue 3's targets hold at 1 kHz
+    if (scenario, c_f) != ("slow", 100.0):  # three of the targets hold at 1 kHz
         assert metrics["max_deg"] <= TARGET_DEG[(scenario, c_f)]
     else:  # the fourth after the start (0-0.5 s); test_the_slow_smoothed_miss_is_the_d2_onset
         _, after_start = start_and_after_max_deg(record["time"], record["e1"])
@@ -128,54 +127,28 @@ def test_rbf_smc_is_a_configuration_without_observers():
     assert d["d1_hat"] == 0.0 and d["d2_hat"] == 0.0 and d["G1_hat"] == 0.0
 
 
-def test_f1_options_keep_the_core_contract():
-    """The graded 1-D f1 layer with projection (docs: tried, not adopted) is a working option."""
-    c = ArcController(f1_layout=1, Gamma_f1=1e-7, W_f1_max_fraction=0.1)
-    assert c.net_f1.weights.size == 51 and c.net_f1.bound > 0.0
-    run_closed_loop(EhssPlant(), c, 0.2)
-    limit = 0.1 * c.params["D_m"] * c.params["P_s"] / c.params["J"]
-    assert np.all(np.abs(c.net_f1.weights) <= limit)
-    assert np.isfinite(c.diagnostics()["W_f1_norm"])
-
-
-def test_first_order_observers_remain_an_option():
-    """FIRST_ORDER_DOB: (37) as printed, kappa = 5 ms, the previous default (0.17 deg here)."""
-    from controller_fmu.arc_parameters import FIRST_ORDER_DOB
+def test_the_printed_gains_use_the_first_order_observers_and_plain_differentiators():
+    """PRINTED_ARC: (37) as printed (first-order lags, kappa = 5 ms) behind the plain (27), (28);
+    the default is the type-2 observers behind the known-input (27); the plain estimator and the
+    RBF-SMC keep the plain (27)."""
+    from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM, PRINTED_ARC
     from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
 
-    assert isinstance(ArcController().dob1, Type2DisturbanceObserver)
-    c = ArcController(**(SCENARIOS["slow"] | FIRST_ORDER_DOB))
-    assert isinstance(c.dob1, DisturbanceObserver) and isinstance(c.dob2, DisturbanceObserver)
-    record = run_closed_loop(EhssPlant(c_f=100.0), c, 3.0)
-    metrics = tracking_metrics(record["e1"], record["u"])
-    assert metrics["max_deg"] < 0.35 and metrics["chattering_v"] <= 0.02
-
-
-def test_default_d1_observer_is_the_velocity_form_behind_the_known_input_differentiator():
-    """dob1_rate = 1: x2_bar' of (37) is the interval's change of x2_bar, kappa1 = 5 ms as
-    printed; (27) takes its known input, (28) only with diff_known_input = 2. The printed gains
-    and the previous defaults keep the plain differentiators."""
-    from controller_fmu.arc_parameters import (
-        FIRST_ORDER_DOB,
-        PLAIN_VELOCITY_FORM,
-        PRINTED_ARC,
-        X3_KNOWN_INPUT,
-    )
-
     c = ArcController()
+    assert isinstance(c.dob1, Type2DisturbanceObserver)
     assert c.params["dob1_rate"] == 1 and c.params["kappa1"] == pytest.approx(0.005)
     assert c.diff_theta.known_line == 1 and c.diff_x3.known_line is None
-    both = ArcController(**X3_KNOWN_INPUT)
-    assert both.diff_theta.known_line == 1 and both.diff_x3.known_line == 0
-    assert FIRST_ORDER_DOB["dob1_rate"] == 0 and PRINTED_ARC["dob1_rate"] == 0
-    for gains in (PRINTED_ARC, FIRST_ORDER_DOB, PLAIN_VELOCITY_FORM):
-        plain = ArcController(**gains)
+    printed = ArcController(**(SCENARIOS["slow"] | PRINTED_ARC))
+    assert isinstance(printed.dob1, DisturbanceObserver)
+    assert isinstance(printed.dob2, DisturbanceObserver)
+    for plain in (printed, ArcController(**PLAIN_VELOCITY_FORM), RbfSmcController()):
         assert plain.diff_theta.known_line is None and plain.diff_x3.known_line is None
-    assert RbfSmcController().diff_theta.known_line is None
+    record = run_closed_loop(EhssPlant(c_f=100.0), printed, 0.5)
+    assert np.all(np.isfinite(record["u"])) and np.max(np.abs(record["u"])) <= 10.0
 
 
 def test_the_known_input_differentiator_beats_the_plain_one_in_closed_loop():
-    """The session-2 default (the plain (27), kappa1 = 10 ms) against the default, 0-3 s, slow
+    """The plain estimator (the plain (27), kappa1 = 10 ms) against the default, 0-3 s, slow
     trajectory, true friction (measured 0.040 against 0.107 deg)."""
     from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
 
@@ -188,31 +161,7 @@ def test_the_known_input_differentiator_beats_the_plain_one_in_closed_loop():
     assert max_deg() < 0.6 * max_deg(**PLAIN_VELOCITY_FORM)
 
 
-def test_desired_velocity_f1_rate_is_the_derivative_of_its_output():
-    """f1_desired = 1: the rate x1d'' W^T h'(x1d') fed to (43) is d/dt of W^T h(x1d'(t))."""
-    c = ArcController(f1_desired=1, **SCENARIOS["slow"])
-    rng = np.random.default_rng(3)
-    c.net_f1.weights[:] = rng.normal(0.0, 100.0, c.net_f1.weights.size)
-    w = c.net_f1.weights.copy()
-
-    def f1_at(t):
-        return float(np.dot(w, c.layer_f1.activate(c.reference.derivatives(t)[1])))
-
-    t, h = 1.9, 1e-6
-    _, vd, ad, _ = c.reference.derivatives(t)
-    h1 = c.layer_f1.activate(vd)
-    rate = ad * float(np.dot(w, h1 * (c._f1_centres - vd) * c._f1_inv_b2))
-    assert rate == pytest.approx((f1_at(t + h) - f1_at(t - h)) / (2 * h), rel=1e-5)
-
-
-def test_velocity_form_options_keep_the_core_contract():
-    """dob2_rate = 1 and f1_desired = 1 (tried, not adopted): bounded and finite."""
-    c = ArcController(dob2_rate=1, f1_desired=1, **SCENARIOS["fast"])
-    record = run_closed_loop(EhssPlant(c_f=0.0), c, 0.5)
-    assert np.all(np.isfinite(record["u"])) and np.isfinite(c.diagnostics()["W_f1_norm"])
-
-
-# Issue 3's targets on max |e1| [deg] and the chattering limit [V]
+# The targets on max |e1| [deg] and the chattering limit [V]
 TARGET_DEG = {
     ("slow", 100.0): 0.03,
     ("fast", 100.0): 0.05,

@@ -22,7 +22,7 @@ def packages(fmu_dir: Path) -> Path:
     return fmu_dir
 
 
-# The ARC with the plain differentiator (27) (diff_known_input = 0, the session-2 estimator): the
+# The ARC with the plain differentiator (27) (diff_known_input = 0, the plain estimator): the
 # configuration docs/hosts.md gives for Jacobi hosts that want the compensated loop at its
 # Gauss-Seidel figures. The default's sharper estimator loses more to the predictor's errors.
 PLAIN_ARC = {"arc": PLAIN_VELOCITY_FORM}

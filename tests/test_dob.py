@@ -147,18 +147,11 @@ def test_type2_observer_on_the_sinusoid_of_61_has_the_predicted_small_error():
         assert err2 < 0.06 * err1
 
 
-def test_type2_rate_state_is_projected_onto_its_bound_and_can_be_frozen():
-    dob = Type2DisturbanceObserver(0.0137, rate_bound=100.0)
-    for _ in range(50):
-        dob.update(750.0, T)  # a friction step: q would peak near 750 w / e = 2e4
-        assert abs(dob.q) <= 100.0
-    q = dob.q
-    dob.update(-750.0, T, freeze=True)
-    assert dob.q == q
+def test_observers_refuse_a_non_positive_time_constant():
     with pytest.raises(ValueError):
         Type2DisturbanceObserver(0.0)
     with pytest.raises(ValueError):
-        Type2DisturbanceObserver(0.01, rate_bound=-1.0)
+        DisturbanceObserver(-1.0)
 
 
 def test_type2_d1_observer_fed_by_the_differentiator_finds_a_constant_disturbance():

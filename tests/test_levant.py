@@ -6,9 +6,9 @@ import math
 
 import pytest
 
+from controller_fmu.arc_parameters import KAPPA_TYPE2, L_X3
 from controller_fmu.arc_parameters import L_THETA as L_THETA_KNOWN
 from controller_fmu.arc_parameters import L_THETA_PLAIN as L_THETA
-from controller_fmu.arc_parameters import L_X3, L_X3_KNOWN
 from controller_fmu.levant import LevantDifferentiator, levant_gains
 from controller_fmu.trajectories import SCENARIOS, Reference
 
@@ -150,9 +150,10 @@ def test_known_input_x3_differentiator_estimates_the_unknown_rate():
         s, c = math.sin(w * t), math.cos(w * t)
         return a * s + b / wk * math.sin(wk * t), a * w * c, -a * w * w * s
 
-    diff = LevantDifferentiator(levant_gains(2, L_X3_KNOWN), 10, known_line=0)
+    L_known = 1e6 / KAPPA_TYPE2**2  # d2's bound (61) over kappa2^2: 5.3e9 rad/s5
+    diff = LevantDifferentiator(levant_gains(2, L_known), 10, known_line=0)
     worst = _known_input_errors(diff, signal, known, 1.0, 0.3)
-    assert worst[1] < 0.4 * L_X3_KNOWN * T**2  # measured 0.21 L T^2 (1.1e3 rad/s3)
+    assert worst[1] < 0.4 * L_known * T**2  # measured 0.21 L T^2 (1.1e3 rad/s3)
 
     def total(t):
         x, rate, acc = signal(t)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from controller_fmu.rbf import RbfLayer, RbfLayer1D, RbfNetwork, graded_centres, halton_centres
+from controller_fmu.rbf import RbfLayer, RbfNetwork, halton_centres
 
 
 def test_halton_centres_fill_the_cube_deterministically():
@@ -53,30 +53,3 @@ def test_leakage_is_integrated_exactly_and_stays_stable_for_large_gamma_dt():
     net = RbfNetwork(3, gamma=0.0, leakage=1e4, w0=1.0)
     net.adapt(np.zeros(3), 0.0, 1e-3)  # Gamma dt = 10: explicit Euler would give -9
     np.testing.assert_allclose(net.weights, math.exp(-10.0))
-
-
-def test_graded_layout_is_symmetric_dense_near_zero_and_spans_the_range():
-    centres, widths = graded_centres(51, 0.005, 2.0)
-    assert centres.shape == widths.shape == (51,)
-    np.testing.assert_allclose(centres, -centres[::-1])
-    assert centres[25] == 0.0 and math.isclose(centres[26], 0.005)
-    assert math.isclose(centres[-1], 2.0)
-    assert np.all(np.diff(centres) > 0.0) and np.all(widths > 0.0)
-    # each width is the spacing to the inner neighbour, so the overlap is the same at every scale
-    np.testing.assert_allclose(widths[27:], np.diff(centres[26:]))
-
-
-def test_one_dimensional_layer_is_eq_30_with_a_width_per_node():
-    centres, widths = graded_centres(11, 0.01, 1.0)
-    layer = RbfLayer1D(centres, widths)
-    expected = np.exp(-((0.03 - centres) ** 2) / (2.0 * widths**2))
-    np.testing.assert_allclose(layer.activate(0.03), expected, rtol=1e-12)
-
-
-def test_projection_keeps_every_weight_in_its_box():
-    net = RbfNetwork(3, gamma=1.0, leakage=0.0, bound=2.0)
-    for _ in range(100):
-        net.adapt(np.array([1.0, 0.5, 0.0]), 100.0, 1e-3)
-    np.testing.assert_allclose(net.weights, [2.0, 2.0, 0.0])
-    net.adapt(np.array([1.0, 0.0, 0.0]), -1000.0, 1e-3)
-    assert net.weights[0] == 1.0  # inside the box the law runs unchanged
