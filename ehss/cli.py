@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 # the rows of ehss.hosts_report.ROWS
-HOST_ROWS = ("master", "libcosim", "ecos", "ecospy", "master-comp", "master-gs")
+HOST_ROWS = ("master", "libcosim", "ecos", "ecos-proxy", "ecospy", "master-comp", "master-gs")
 
 
 def _build(args: argparse.Namespace) -> int:

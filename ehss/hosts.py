@@ -2,8 +2,9 @@
 
 Hosts (``HOSTS``): ``master`` (ours on fmpy, Jacobi order unless told otherwise), ``libcosim``
 (libcosimpy, in this process), ``ecos`` (the ``ecos`` command-line binary that ecospy ships: a
-separate, non-Python process) and ``ecospy`` (the same ecos engine through ecospy's library, in
-this process: full-precision values, where the CLI's CSV holds 6 decimals).
+separate, non-Python process), ``ecos-proxy`` (the ecos CLI with every FMU in a process of its
+own, ecos's proxyfmu: ``proxyfmu_ssp``) and ``ecospy`` (the same ecos engine through ecospy's
+library, in this process: full-precision values, where the CLI's CSV holds 6 decimals).
 
 Every host returns a ``HostRun`` whose row k holds the values at t_k = start + k h for k = 0 ..
 N - 1, the convention of ``ehss.master`` (Jacobi order): the plant's state at t_k and the
@@ -21,6 +22,7 @@ import ctypes
 import importlib.util
 import os
 import platform
+import re
 import shutil
 import stat
 import subprocess
@@ -28,15 +30,23 @@ import sys
 import sysconfig
 import tempfile
 import time
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-HOSTS = ("master", "libcosim", "ecos", "ecospy")
+from ehss.atomic import atomic_path
+
+HOSTS = ("master", "libcosim", "ecos", "ecos-proxy", "ecospy")
 RECORD = ("plant.theta", "ctrl.e1", "ctrl.u")  # what every host records (component.variable)
 ECOS_CSV_RESOLUTION = 5e-7  # ecos's CSV writes "%f": 6 decimals, so values to +-0.5e-6
+# ecos 0.7.2's proxyfmu client reads each get_real reply into a fixed 512-byte buffer, and a reply
+# of N doubles takes 8 N + 19 bytes, so one batch of more than 61 Reals is cut off and every later
+# reply is matched to the wrong request, silently (ecos reads all of a component's Reals in one
+# batch each step). Every FMU of ours keeps its Real variables within this (tests/test_hosts.py).
+PROXYFMU_MAX_REALS = (512 - 19) // 8
 STEP = 1e-3
 
 
@@ -200,25 +210,29 @@ def tbb_folder() -> Path | None:
 
 
 def ecos_binary() -> Path:
-    """ecospy's ``ecos`` binary, made executable (its wheel installs it without the x bit).
-    Found without importing ecospy, whose import loads its library (and so needs libtbb)."""
+    """ecospy's ``ecos`` binary, made executable (its wheel installs it and ``proxyfmu``, which
+    ecos starts from the folder it runs from, without the x bit). Found without importing
+    ecospy, whose import loads its library (and so needs libtbb)."""
     spec = importlib.util.find_spec("ecospy")
     if spec is None or not spec.origin:
         raise HostUnavailable("ecos: ecospy is not installed (the 'hosts' extra)")
-    folder = Path(spec.origin).parent
-    binary = folder / "binaries" / "ecos"
-    if not binary.exists():
-        raise HostUnavailable(f"ecos: no ecos binary in ecospy ({binary})")
-    if not os.access(binary, os.X_OK):
-        try:
-            binary.chmod(binary.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
-        except OSError:
-            copy = Path(tempfile.gettempdir()) / f"ehss_ecos_{os.getuid()}" / "ecos"
-            copy.parent.mkdir(exist_ok=True)
-            shutil.copy2(binary, copy)
-            copy.chmod(0o755)
-            binary = copy
-    return binary
+    folder = Path(spec.origin).parent / "binaries"
+    binaries = [folder / "ecos", folder / "proxyfmu"]
+    if not binaries[0].exists():
+        raise HostUnavailable(f"ecos: no ecos binary in ecospy ({binaries[0]})")
+    try:
+        for binary in binaries:
+            if binary.exists() and not os.access(binary, os.X_OK):
+                binary.chmod(binary.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+    except OSError:  # a read-only install: executable copies side by side
+        copy = Path(tempfile.gettempdir()) / f"ehss_ecos_{os.getuid()}"
+        copy.mkdir(exist_ok=True)
+        for binary in binaries:
+            if binary.exists():
+                shutil.copy2(binary, copy / binary.name)
+                (copy / binary.name).chmod(0o755)
+        return copy / "ecos"
+    return binaries[0]
 
 
 def ecos_environment() -> dict[str, str]:
@@ -254,19 +268,54 @@ def ecos_command(ssp: Path, stop: float, step: float, parameter_set: str) -> lis
     ]  # fmt: skip
 
 
-def run_ecos(ssp: Path, stop: float, parameter_set: str, step: float = STEP) -> HostRun:
+def proxyfmu_ssp(ssp: Path, dest: Path) -> Path:
+    """A copy of ``ssp`` at ``dest`` in which ecos runs every FMU in a process of its own: each
+    component source ``resources/X.fmu`` becomes ``proxyfmu://localhost?file=resources/X.fmu``
+    (ecos's proxyfmu; the proxy processes inherit the environment of ``ecos_environment``, so
+    LD_PRELOAD and PYTHONPATH reach them). Nothing else changes."""
+    with (
+        zipfile.ZipFile(ssp) as src,
+        atomic_path(Path(dest)) as tmp,
+        zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out,
+    ):
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "SystemStructure.ssd":
+                data, count = re.subn(
+                    rb'source="(resources/[^"]+\.fmu)"',
+                    rb'source="proxyfmu://localhost?file=\1"',
+                    data,
+                )
+                if count == 0:
+                    raise HostError(f"{ssp}: no FMU component sources to proxy")
+            out.writestr(item, data)
+    return Path(dest)
+
+
+def run_ecos(
+    ssp: Path,
+    stop: float,
+    parameter_set: str,
+    step: float = STEP,
+    proxied: bool = False,
+    record: Sequence[str] | None = RECORD,
+) -> HostRun:
     """The ecos CLI in a subprocess; reads the CSV it writes into its working folder. Its values
-    have 6 decimals (``ECOS_CSV_RESOLUTION``)."""
+    have 6 decimals (``ECOS_CSV_RESOLUTION``). ``proxied``: every FMU in a proxy process of its
+    own (``proxyfmu_ssp``); ``record`` None: every Real column ecos wrote."""
     n = steps_of(stop, step)
     if n < 10:
         raise HostError("ecos: its CLI dies with SIGFPE when stopTime/stepSize < 10")
-    _check_platform("ecos")
-    # ecos accumulates t += h and steps while t + h <= stopTime, so the roundoff of the sum
-    # decides the last step (to 1.0 s it makes 999 steps of 1 ms, to 2.0 s 2000): asked for
-    # stopTime = (n + 1/2) h it makes exactly n steps whatever the roundoff.
-    cmd = ecos_command(ssp, (n + 0.5) * step, step, parameter_set)
+    host = "ecos-proxy" if proxied else "ecos"
+    _check_platform(host)
     env = ecos_environment()
     with tempfile.TemporaryDirectory(prefix="ehss_ecos_") as work:
+        if proxied:
+            ssp = proxyfmu_ssp(Path(ssp), Path(work) / "proxied.ssp")
+        # ecos accumulates t += h and steps while t + h <= stopTime, so the roundoff of the sum
+        # decides the last step (to 1.0 s it makes 999 steps of 1 ms, to 2.0 s 2000): asked for
+        # stopTime = (n + 1/2) h it makes exactly n steps whatever the roundoff.
+        cmd = ecos_command(ssp, (n + 0.5) * step, step, parameter_set)
         wall = time.perf_counter()
         proc = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
         wall = time.perf_counter() - wall
@@ -277,14 +326,14 @@ def run_ecos(ssp: Path, stop: float, parameter_set: str, step: float = STEP) -> 
                 f"ecos exited {proc.returncode} and wrote {len(csvs)} CSV file(s): "
                 + (" | ".join(tail) or "no output")
             )
-        times, samples = read_ecos_csv(csvs[0], RECORD)
+        times, samples = read_ecos_csv(csvs[0], record)
     if len(times) != n + 1 or abs(times[-1] - n * step) > step / 2:
         raise HostError(
-            f"ecos: its CSV holds {len(times)} rows up to t = {times[-1] if len(times) else None}"
+            f"{host}: its CSV holds {len(times)} rows up to t = {times[-1] if len(times) else None}"
             f", not the {n + 1} of the run to {n * step}"
         )
     return HostRun(
-        host="ecos",
+        host=host,
         time=np.arange(n) * step,
         columns=_align(samples, n, SAMPLED),
         wall_time=wall,
@@ -292,12 +341,17 @@ def run_ecos(ssp: Path, stop: float, parameter_set: str, step: float = STEP) -> 
     )
 
 
-def read_ecos_csv(path: Path, names: Sequence[str]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """ecos's CSV: columns ``iterations, time, comp::var[REAL], ...`` (", " separated)."""
+def read_ecos_csv(
+    path: Path, names: Sequence[str] | None
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """ecos's CSV: columns ``iterations, time, comp::var[REAL], ...`` (", " separated);
+    ``names`` as "component.variable", or None for every Real column."""
     with open(path, newline="") as f:
         reader = csv.reader(f, skipinitialspace=True)
         header = next(reader, [])
         rows = [row for row in reader if row]
+    if names is None:
+        names = [c[: -len("[REAL]")].replace("::", ".", 1) for c in header if c.endswith("[REAL]")]
     where = {}
     for name in names:
         comp, _, var = name.partition(".")
@@ -365,6 +419,8 @@ def run_host(host: str, ssp: Path, stop: float, parameter_set: str) -> HostRun:
         return run_libcosim(ssp, stop)
     if host == "ecos":
         return run_ecos(ssp, stop, parameter_set)
+    if host == "ecos-proxy":
+        return run_ecos(ssp, stop, parameter_set, proxied=True)
     if host == "ecospy":
         return run_ecospy(ssp, stop, parameter_set)
     raise HostError(f"unknown host {host!r} (known: {', '.join(HOSTS)})")

@@ -20,11 +20,12 @@ from ehss.metrics import tracking_metrics
 from ehss.packages import load_table
 
 REFERENCE = "master"
-ROWS = ("master", "libcosim", "ecos", "ecospy", "master-comp", "master-gs")
+ROWS = ("master", "libcosim", "ecos", "ecos-proxy", "ecospy", "master-comp", "master-gs")
 LABELS = {
     "master": "master (Jacobi, fmpy)",
     "libcosim": "libcosim (libcosimpy)",
     "ecos": "ecos CLI",
+    "ecos-proxy": "ecos CLI, every FMU proxied (proxyfmu)",
     "ecospy": "ecos engine (ecospy)",
     "master-comp": "master (Jacobi, delay_compensation = 1)",
     "master-gs": "master (Gauss-Seidel)",

@@ -1,7 +1,8 @@
 """Third-party hosts give our Jacobi master's run: the ARC loop on both scenarios over 2 s in
 libcosim (in process), the ecos CLI (a separate non-Python process) and ecos's engine through
 ecospy, each equal to ``ehss.master`` in Jacobi order to 1e-9 rad (the ecos CLI to the 6 decimals
-its CSV holds). The SSPs are the ones ``ehss build`` makes, from FMUs built from this tree."""
+its CSV holds); every loop under ecos's proxyfmu (each FMU in a process of its own) as in process.
+The SSPs are the ones ``ehss build`` makes, from FMUs built from this tree."""
 
 from __future__ import annotations
 
@@ -10,8 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 
 from ehss import hosts
+from ehss.build import FMUS
 from ehss.packages import build_packages
 
 STOP = 2.0
@@ -25,6 +28,12 @@ def ssps(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, P
     out = tmp_path_factory.mktemp("ssp")
     built = {p.stem: p for p in build_packages(fmu_dir, out).built}
     return {s: built[f"arc_{s}"] for s in SCENARIOS}
+
+
+@pytest.fixture(scope="module")
+def slow_ssps(ssps: dict[str, Path]) -> dict[str, Path]:
+    """Every controller's slow loop, by controller (the packages beside arc_slow.ssp)."""
+    return {p.stem.removesuffix("_slow"): p for p in ssps["slow"].parent.glob("*_slow.ssp")}
 
 
 @pytest.fixture(scope="module")
@@ -113,9 +122,45 @@ def test_ehss_hosts_writes_the_side_by_side_table(
     table = (tmp_path / "hosts.md").read_text()
     assert capsys.readouterr().out.startswith(table)
     rows = [line for line in table.splitlines() if line.startswith("| arc_")]
-    assert len(rows) == 2 * 6  # two loops, six runs each
+    assert len(rows) == 2 * 7  # two loops, seven runs each
     jacobi = [
         float(row.split("|")[3]) for row in rows if "Gauss" not in row and "compensation" not in row
     ]
-    assert len(jacobi) == 8 and max(jacobi) <= hosts.ECOS_CSV_RESOLUTION + TOL
+    assert len(jacobi) == 10 and max(jacobi) <= hosts.ECOS_CSV_RESOLUTION + TOL
     assert main([*args, "--loops", "nope"]) == 1
+
+
+def test_every_fmu_keeps_its_reals_within_one_proxyfmu_batch(fmu_dir: Path) -> None:
+    """ecos's proxyfmu client (0.7.2) reads a component's Reals in one reply of 8 N + 19 bytes
+    into a 512-byte buffer: past 61 Reals the reply is cut off and every later value is read
+    from the wrong reply, with no error from ecos. A new variable that crosses it breaks every
+    proxied host silently, so it fails here."""
+    counts = {}
+    for fmu in sorted(fmu_dir.glob("*.fmu")):
+        variables = read_model_description(str(fmu)).modelVariables
+        counts[fmu.stem] = sum(v.type == "Real" for v in variables)
+    assert len(counts) == len(FMUS)
+    over = {name: n for name, n in counts.items() if n > hosts.PROXYFMU_MAX_REALS}
+    assert not over, (
+        f"{over}: more Real variables than ecos's proxyfmu reads in one batch "
+        f"({hosts.PROXYFMU_MAX_REALS}: a 512-byte reply buffer, 8 N + 19 bytes per reply)"
+    )
+
+
+@pytest.mark.parametrize("loop", ["arc", "rbf_smc", "eso_bc", "pid"])
+def test_every_loop_runs_under_proxyfmu_as_in_process(loop: str, slow_ssps: dict[str, Path]):
+    """Each FMU in a proxy process of its own (ecos's proxyfmu) gives the in-process ecos run,
+    every Real of every component to the 6 decimals of ecos's CSV (slow, 1 s)."""
+    ssp = slow_ssps[loop]
+    try:
+        local = hosts.run_ecos(ssp, 1.0, "slow", record=None)
+        proxied = hosts.run_ecos(ssp, 1.0, "slow", proxied=True, record=None)
+    except hosts.HostUnavailable as err:
+        if "ships Linux x86_64" in str(err):
+            pytest.skip(str(err))
+        raise
+    assert proxied.columns.keys() == local.columns.keys()
+    assert len(local.columns) > 20  # every Real, not a few
+    assert np.max(np.abs(local["plant.theta"])) > 0.1  # the loop tracked
+    for name, values in local.columns.items():
+        assert np.array_equal(proxied[name], values), name
