@@ -22,6 +22,8 @@ from pathlib import Path
 import fmpy
 from pythonfmu.builder import FmuBuilder
 
+from ehss.atomic import atomic_path
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -133,8 +135,11 @@ def _swap_in_shim(fmu: Path, spec: FmuSpec, shim: Path) -> None:
     """Rewrite the FMU zip with the shim as the Linux binary, pythonfmu's beside it."""
     ident = spec.model_identifier
     binary = f"binaries/linux64/{ident}.so"
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+    with (
+        atomic_path(fmu) as tmp,  # the permissions a new file gets (0644), not a temp file's
+        zipfile.ZipFile(fmu) as src,
+        zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst,
+    ):
         for item in src.infolist():
             data = src.read(item.filename)
             if item.filename == binary:
@@ -142,7 +147,6 @@ def _swap_in_shim(fmu: Path, spec: FmuSpec, shim: Path) -> None:
                 dst.write(shim, binary)
             else:
                 dst.writestr(item, data)
-    tmp.replace(fmu)
 
 
 def build_fmu(spec: FmuSpec, dest: Path, shim: Path) -> Path:

@@ -16,12 +16,12 @@ beside it. ``ehss reference --update`` regenerates them from built FMUs (``gener
 from __future__ import annotations
 
 import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from ehss.atomic import atomic_path
 from ehss.build import FMUS, ROOT
 from ehss.validate import FOLDER, VariableCheck, read_csv, simulate, validate_fmu
 
@@ -111,18 +111,16 @@ def ship(fmu: Path, model: str, folder: Path = REFERENCE_DIR) -> list[Path]:
     if not files:
         return []
     members = {f"{FOLDER}/{p.name}": p for p in files}
-    with tempfile.NamedTemporaryFile(dir=fmu.parent, suffix=".tmp", delete=False) as handle:
-        tmp = Path(handle.name)
-    try:
-        with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-            for item in src.infolist():
-                if item.filename not in members:
-                    dst.writestr(item, src.read(item.filename))
-            for member, path in members.items():
-                dst.write(path, member)
-        tmp.replace(fmu)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with (
+        atomic_path(fmu) as tmp,  # the permissions a new file gets (0644), not a temp file's
+        zipfile.ZipFile(fmu) as src,
+        zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst,
+    ):
+        for item in src.infolist():
+            if item.filename not in members:
+                dst.writestr(item, src.read(item.filename))
+        for member, path in members.items():
+            dst.write(path, member)
     copies = []
     for path in files:
         target = fmu.parent / path.name

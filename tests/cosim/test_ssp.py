@@ -154,3 +154,19 @@ def test_a_package_validates_against_the_ssp_1_0_schemas(tiny_ssp: Path, tmp_pat
     with zipfile.ZipFile(tiny_ssp) as zf:
         zf.extract("parameters/plant_nominal.ssv", tmp_path)
     fmpy_read_ssv(str(tmp_path / "parameters" / "plant_nominal.ssv"), validate=True)
+
+
+def test_build_outputs_have_the_usual_permissions(fmu_dir: Path, tmp_path: Path) -> None:
+    """FMUs, packages and the reference copies beside them are written 0644 (under umask 022),
+    like any new file, not 0600 as the temporary files they are made from."""
+    import os
+    import stat
+
+    from ehss.packages import build_packages
+
+    built = build_packages(fmu_dir, tmp_path).built
+    mask = os.umask(0o022)
+    os.umask(mask)
+    expected = 0o666 & ~mask
+    for path in [*fmu_dir.iterdir(), *built]:
+        assert stat.S_IMODE(path.stat().st_mode) == expected, path.name
