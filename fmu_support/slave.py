@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import operator
 import os
 import sys
 from collections.abc import Callable
@@ -53,18 +54,20 @@ class FmuError(Exception):
     """A condition that makes the current FMI call return fmi2Error, with its message."""
 
 
-def _shim_reporter(resources: str | None, model_identifier: str) -> Callable[[int], None]:
-    """``ehss_report_status`` of this FMU's status shim, or a no-op where there is none."""
+def _shim_function(
+    resources: str | None, model_identifier: str, name: str, argtypes: list[Any]
+) -> Callable[..., None]:
+    """Function ``name`` of this FMU's status shim, or a no-op where there is none."""
     if not resources or not sys.platform.startswith("linux"):
-        return lambda status: None
+        return lambda *args: None
     path = Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so"
     try:
-        report = ctypes.CDLL(os.fspath(path)).ehss_report_status
+        function = getattr(ctypes.CDLL(os.fspath(path)), name)
     except (OSError, AttributeError):
-        return lambda status: None
-    report.argtypes = [ctypes.c_int]
-    report.restype = None
-    return report
+        return lambda *args: None
+    function.argtypes = argtypes
+    function.restype = None
+    return function
 
 
 class TableSlave(Fmi2Slave):
@@ -88,7 +91,10 @@ class TableSlave(Fmi2Slave):
         self._units: dict[str, str] = {}
         self._ranges: dict[str, tuple[float, float]] = {}
         self._parameter_names = {p.name for p in self.PARAMETERS}
-        self._report = _shim_reporter(self.resources, self.modelName)
+        shim = (self.resources, self.modelName)
+        self._report = _shim_function(*shim, "ehss_report_status", [ctypes.c_int])
+        # a KeyboardInterrupt caught here is raised again in the host once the call returns
+        self._pass_interrupt = _shim_function(*shim, "ehss_report_interrupt", [])
         for p in self.PARAMETERS:
             kind = Integer if p.integer else Real
             setattr(self, p.name, int(p.default) if p.integer else float(p.default))
@@ -139,6 +145,10 @@ class TableSlave(Fmi2Slave):
         self._real_names: dict[int, str] = {
             v.value_reference: v.name for v in self.vars.values() if isinstance(v, Real)
         }
+        self._fast_tables = (self._input_by_vr, self._real_names)
+        names = [s.name for s in self.OUTPUTS] * (2 if len(self.OUTPUTS) == 1 else 1)
+        self._outputs = operator.attrgetter(*names)  # a tuple of every output's value
+        self._failure: str | None = None  # why the state was lost, once a step failed
         self._phase = "instantiated"
         self._rejected: dict[str, str] = {}  # parameter -> why its last setting was refused
         self._next_ns: int | None = None
@@ -180,14 +190,54 @@ class TableSlave(Fmi2Slave):
         self._report(int(status))
 
     def _guarded(self, what: str, action: Callable[[], Any], default: Any = None) -> Any:
+        if self._failure is not None and what != "fmi2SetFMUstate":
+            self._fail(f"{what}: {self._failure}")
+            return default
         try:
             return action()
         except FmuError as err:
             self._fail(f"{what}: {err}")
+        except KeyboardInterrupt:
+            self._interrupted(what)
         except BaseException as err:  # nothing may reach pythonfmu: it would be fmi2Fatal and
-            # pythonfmu frees the Python instance (a Ctrl-C inside the FMU included)
+            # pythonfmu frees the Python instance
             self._fail(f"{what}: unexpected {type(err).__name__}: {err}")
         return default
+
+    def _interrupted(self, what: str) -> None:
+        """A KeyboardInterrupt inside this call: fmi2Error, and the interrupt is passed on to
+        the host (the status shim raises it again once the call has returned)."""
+        self._fail(f"{what}: interrupted (KeyboardInterrupt)")
+        self._pass_interrupt()
+
+    def _lose_state(self, err: BaseException, t0: float) -> bool:
+        """A step that raised part-way: the core's state is no longer the one before the step,
+        so the instance refuses every call but fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance
+        (FMI 2.0, section 2.1.3: after fmi2Error only a stored FMU state or a reset continue)."""
+        if isinstance(err, KeyboardInterrupt):
+            reason = "interrupted (KeyboardInterrupt)"
+        elif isinstance(err, (FmuError, ArithmeticError, ValueError)):
+            reason = str(err)
+        else:
+            reason = f"unexpected {type(err).__name__}: {err}"
+        self._phase = "failed"
+        self._input_by_vr, self._real_names = {}, {}  # the fast paths now take the checked ones
+        self._failure = (
+            f"{self.modelName} failed in the step from t = {t0!r} s: {reason}; its state is "
+            "lost (set a stored FMU state, reset or free the instance)"
+        )
+        self._fail(f"fmi2DoStep: {self._failure}")
+        if isinstance(err, KeyboardInterrupt):
+            self._pass_interrupt()
+        return False
+
+    def _non_finite_output(self) -> str | None:
+        """A sentence naming the first output that is not finite, or None."""
+        for s in self.OUTPUTS:
+            value = getattr(self, s.name)
+            if not math.isfinite(value):
+                return f"output {s.name} = {value!r} {s.unit} is not finite"
+        return None
 
     # -- FMI entry points -------------------------------------------------------------------
 
@@ -225,6 +275,9 @@ class TableSlave(Fmi2Slave):
                 raise FmuError(str(err)) from err
             self._check_inputs()
             self.publish()
+            message = self._non_finite_output()
+            if message:
+                raise FmuError(f"{message} at initialization")
             self._phase = "initialized"
 
         self._guarded("fmi2ExitInitializationMode", run)
@@ -233,27 +286,46 @@ class TableSlave(Fmi2Slave):
         # The hot path: a few comparisons, then the core. Inputs were checked when set.
         try:
             start_ns = round(current_time * _NS)
-            if (
+            fast = (
                 self._phase == "initialized"
                 and start_ns == self._next_ns
                 and 0.0 < step_size < math.inf
-            ):
+            )
+            if fast:
                 end_ns = round((current_time + step_size) * _NS)
                 t0 = start_ns / _NS
-                self.advance(t0, end_ns / _NS - t0)
-                self._next_ns = end_ns
-                self.publish()
-                return True
-        except BaseException:  # noqa: S110 - the checked path below reports it
-            pass
-        return bool(
-            self._guarded(
-                "fmi2DoStep", lambda: self._checked_step(current_time, step_size), default=False
+        except KeyboardInterrupt:
+            self._interrupted("fmi2DoStep")
+            return False
+        except BaseException:
+            fast = False  # the checked path below says what is wrong
+        if not fast:
+            interval = self._guarded(
+                "fmi2DoStep", lambda: self._step_interval(current_time, step_size)
             )
-        )
+            if interval is None:
+                return False
+            t0, end_ns = interval
+        return self._step(t0, end_ns)
 
-    def _checked_step(self, current_time: float, step_size: float) -> bool:
-        """doStep with every check spelled out: the path that explains what is wrong."""
+    def _step(self, t0: float, end_ns: int) -> bool:
+        """Advance the core to end_ns and publish; any exception on the way loses the state."""
+        try:
+            self.advance(t0, end_ns / _NS - t0)
+            self._next_ns = end_ns
+            self.publish()
+            if math.isfinite(sum(self._outputs(self))):
+                return True
+            message = self._non_finite_output()
+            if message is None:  # finite outputs whose sum overflows
+                return True
+            raise FmuError(message)
+        except BaseException as err:
+            return self._lose_state(err, t0)
+
+    def _step_interval(self, current_time: float, step_size: float) -> tuple[float, int]:
+        """doStep with every check spelled out: the snapped start and the end of a valid step,
+        or FmuError explaining what is wrong (nothing is changed before the step starts)."""
         if self._phase != "initialized":
             raise FmuError(
                 f"fmi2DoStep in phase '{self._phase}': initialize first (Illegal call sequence)"
@@ -269,14 +341,12 @@ class TableSlave(Fmi2Slave):
                 f"last step ({self._next_ns / _NS!r} s)"
             )
         self._check_inputs()
-        t0 = snap(current_time)
-        end_ns = round((current_time + step_size) * _NS)
-        self.advance(t0, end_ns / _NS - t0)
-        self._next_ns = end_ns
-        self.publish()
-        return True
+        return snap(current_time), round((current_time + step_size) * _NS)
 
     def terminate(self) -> None:
+        if self._failure is not None:
+            self._fail(f"fmi2Terminate: {self._failure}")
+            return
         self._phase = "terminated"
 
     def _check_inputs(self) -> None:
@@ -307,6 +377,9 @@ class TableSlave(Fmi2Slave):
                 for vr, value in zip(vrs, values, strict=True):
                     setattr(self, inputs[vr][0], value)
                 return
+        except KeyboardInterrupt:
+            self._interrupted("fmi2SetReal")
+            return
         except BaseException:  # noqa: S110 - the checked path below reports it
             pass
         self._guarded("fmi2SetReal", lambda: self._set(vrs, values, Real))
@@ -340,6 +413,9 @@ class TableSlave(Fmi2Slave):
         try:  # the hot path
             names = self._real_names
             return [float(getattr(self, names[vr])) for vr in vrs]
+        except KeyboardInterrupt:
+            self._interrupted("fmi2GetReal")
+            return [math.nan] * len(vrs)
         except BaseException:  # noqa: S110 - the checked path below reports it
             pass
 
@@ -406,9 +482,11 @@ class TableSlave(Fmi2Slave):
             by_name = {v.name: v for v in self.vars.values()}
             for name, value in saved["variables"].items():
                 by_name[name].setter(value)
+            self.core = state_codec.restore(saved["core"])
             self._phase = saved["phase"]
             self._next_ns = saved["next_ns"]
-            self.core = state_codec.restore(saved["core"])
+            self._input_by_vr, self._real_names = self._fast_tables
+            self._failure = None
 
         self._guarded("fmi2SetFMUstate", run)
 

@@ -53,6 +53,26 @@ EXPORT void ehss_report_status(int status) {
     if (current_status != NULL && status > *current_status) *current_status = status;
 }
 
+/* A KeyboardInterrupt that the slave caught (it must not reach pythonfmu, which would make it
+ * fmi2Fatal) is raised again in the host: the slave reports it during the call, and the shim
+ * sets Python's interrupt flag once the call has returned, so the next Python code to run, the
+ * host's own after this FMI call, sees it. Setting it from Python would raise it at once, in the
+ * slave's own code. A host without a Python interpreter in the process has nothing to tell. */
+static __thread int interrupt_reported = 0;
+
+EXPORT void ehss_report_interrupt(void) {
+    if (current_status != NULL) interrupt_reported = 1;
+}
+
+typedef void SetInterruptFn(void);
+
+static void pass_on_interrupt(void) {
+    if (!interrupt_reported) return;
+    interrupt_reported = 0;
+    SetInterruptFn *set_interrupt = (SetInterruptFn *)dlsym(RTLD_DEFAULT, "PyErr_SetInterrupt");
+    if (set_interrupt != NULL) set_interrupt();
+}
+
 /* pythonfmu's binary (0.7) releases its global Python state twice at process exit: first the C++
  * static destructor of its shared_ptr, run by exit()'s handlers, then its destructor function
  * finalizePythonInterpreter, run later by the loader, which reads the pointer the first left
@@ -111,6 +131,7 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
     current_status = &reported;                                           \
     fmi2Status s = p_##name(inst->inner, __VA_ARGS__);                    \
     current_status = NULL;                                                \
+    pass_on_interrupt();                                                  \
     if (s == fmi2Fatal) { inst->dead = 1; return fmi2Error; }             \
     return worst(s, reported);
 
@@ -123,6 +144,7 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
     current_status = &reported;                                           \
     fmi2Status s = p_##name(inst->inner);                                 \
     current_status = NULL;                                                \
+    pass_on_interrupt();                                                  \
     if (s == fmi2Fatal) { inst->dead = 1; return fmi2Error; }             \
     return worst(s, reported);
 

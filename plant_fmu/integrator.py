@@ -35,6 +35,12 @@ C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
 
 MAX_SWITCHES_PER_CALL = 1000
 ROOT_TIME_TOL = 1e-13  # [s] switching times are located to this
+MIN_STEP = 1e-14  # [s] a step rejected below this length ends the call (step size underflow)
+# Work limit of one call: trial steps allowed over [t0, t1], TRIALS_BASE + TRIALS_PER_SECOND
+# (t1 - t0), about 30,000 (a quarter of a second) over a 1 ms step. Nominal runs take 1 to 40
+# trials per 1 ms step; a model at the stiffness limit of plant_fmu/stiffness.py about 1,500.
+TRIALS_BASE = 20_000
+TRIALS_PER_SECOND = 1e7
 
 
 class SwitchedSystem(Protocol):
@@ -112,7 +118,7 @@ class DormandPrince:
             e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
             scale = ai + rtol * max(abs(yi), abs(ni))
             ratio = abs(e) / scale
-            if ratio > err:
+            if ratio > err or ratio != ratio:  # a NaN error fails the test (a rejection)
                 err = ratio
         return (n0, n1, n2), err
 
@@ -126,18 +132,34 @@ class DormandPrince:
         mode: int,
         h: float,
     ) -> tuple[State, int, float]:
-        """Integrate from t0 to t1; returns the state, the mode and the next step size to try."""
+        """Integrate from t0 to t1; returns the state, the mode and the next step size to try.
+
+        Raises FloatingPointError with a sentence when it gives up: a step rejected down to
+        MIN_STEP (a non-finite or unbounded derivative), or more trial steps than the work
+        limit of the call (a model too stiff for an explicit method, see TRIALS_BASE)."""
         t = t0
         switches = 0
         h_next = h
+        trials_left = TRIALS_BASE + int(TRIALS_PER_SECOND * (t1 - t0))
         while t1 - t > ROOT_TIME_TOL:
             h = min(h_next, t1 - t)
+            trials_left -= 1
+            if trials_left < 0:
+                raise FloatingPointError(
+                    f"plant integrator: gave up at t = {t!r} s after "
+                    f"{TRIALS_BASE + int(TRIALS_PER_SECOND * (t1 - t0))} internal steps in one "
+                    f"call (the last {h!r} s long): the model is too stiff for its explicit "
+                    "integrator"
+                )
             y_new, err = self.trial(sys, t, y, h, u, mode)
             if err > 1.0 or err != err:  # reject (also on NaN), shrink
                 factor = 0.2 if err != err else max(0.2, 0.9 * err**-0.2)
                 h_next = h * factor
-                if h_next < 1e-14:
-                    raise FloatingPointError(f"plant integrator step size underflow at t = {t!r}")
+                if h_next < MIN_STEP:
+                    raise FloatingPointError(
+                        f"plant integrator: step size underflow at t = {t!r} s (a step of "
+                        f"{h!r} s was rejected{' with a non-finite error' if err != err else ''})"
+                    )
                 continue
             # accepted: grow the next step by the standard controller
             grow = 5.0 if err < 1e-10 else min(5.0, 0.9 * err**-0.2)

@@ -31,7 +31,9 @@ from fmu_support.params import resolve
 from plant_fmu.integrator import DormandPrince
 from plant_fmu.noise import gaussian
 from plant_fmu.parameters import PLANT_PARAMETERS
+from plant_fmu.stiffness import too_stiff
 
+STATE = ("theta", "omega", "p_L")
 STICK = 0  # friction mode: omega = 0 held by static friction; +1 / -1: slipping with that sign
 
 
@@ -46,6 +48,9 @@ class EhssPlant:
                 f"parameter p_L0 = {p['p_L0']!r} Pa is outside [-P_s, P_s] with P_s = "
                 f"{p['P_s']!r} Pa"
             )
+        stiff = too_stiff(p)
+        if stiff:
+            raise ValueError(stiff)
         self._coefficients()
         rtol = p["rel_tol"]
         # absolute tolerances: rtol times a nominal size of each state (1 rad, 1 rad/s, P_s)
@@ -158,9 +163,16 @@ class EhssPlant:
         state, self.mode, self.h_internal = self._solver.integrate(
             self, t, t + h, state, u, self.mode, self.h_internal
         )
-        ps = self.params["P_s"]
-        self.theta, self.omega = state[0], state[1]
-        self.p_L = min(ps, max(-ps, state[2]))
+        theta, omega, p_L = state
+        if not math.isfinite(theta + omega + p_L):  # never clamp a NaN into a bound
+            for name, value in zip(STATE, state, strict=True):
+                if not math.isfinite(value):
+                    raise FloatingPointError(
+                        f"plant state {name} = {value!r} is not finite at t = {t + h!r} s"
+                    )
+        ps = self._P_s
+        self.theta, self.omega = theta, omega
+        self.p_L = min(ps, max(-ps, p_L))
 
     def switching_function(self, t: float, state: tuple[float, float, float], mode: int) -> float:
         """Positive while mode ``mode`` is valid, crossing zero at its end.
