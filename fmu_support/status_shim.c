@@ -33,16 +33,27 @@ typedef struct {
     fmi2CallbackFunctions to_pythonfmu;   /* ours, handed to pythonfmu */
 } Instance;
 
+/* A KeyboardInterrupt that the slave caught (it must not reach pythonfmu, which would make it
+ * fmi2Fatal) is raised again in the host: the slave reports it during the call, and the shim
+ * sets Python's interrupt flag once the call has returned, so the next Python code to run, the
+ * host's own after this FMI call, sees it. Setting it from Python would raise it at once, in the
+ * slave's own code. A host without a Python interpreter in the process has nothing to tell. */
+static __thread int interrupt_reported = 0;
+
 static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                        fmi2String category, fmi2String message, ...) {
     Instance *inst = (Instance *)env;
-    if (inst == NULL || inst->host.logger == NULL) return;
-    if (status < fmi2Warning && !inst->logging_on) return;
     char text[4096];
     va_list args;
     va_start(args, message);
     vsnprintf(text, sizeof text, message ? message : "", args);
     va_end(args);
+    /* a KeyboardInterrupt that reached pythonfmu (at the entry of a Python method, before the
+     * slave's own handler is active) is fmi2Fatal there: the instance dies, the interrupt is
+     * still passed on */
+    if (status == fmi2Fatal && strstr(text, "KeyboardInterrupt") != NULL) interrupt_reported = 1;
+    if (inst == NULL || inst->host.logger == NULL) return;
+    if (status < fmi2Warning && !inst->logging_on) return;
     inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
 }
 
@@ -52,13 +63,6 @@ static __thread int *current_status = NULL;
 EXPORT void ehss_report_status(int status) {
     if (current_status != NULL && status > *current_status) *current_status = status;
 }
-
-/* A KeyboardInterrupt that the slave caught (it must not reach pythonfmu, which would make it
- * fmi2Fatal) is raised again in the host: the slave reports it during the call, and the shim
- * sets Python's interrupt flag once the call has returned, so the next Python code to run, the
- * host's own after this FMI call, sees it. Setting it from Python would raise it at once, in the
- * slave's own code. A host without a Python interpreter in the process has nothing to tell. */
-static __thread int interrupt_reported = 0;
 
 EXPORT void ehss_report_interrupt(void) {
     if (current_status != NULL) interrupt_reported = 1;
