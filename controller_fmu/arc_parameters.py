@@ -10,7 +10,20 @@ import math
 from collections.abc import Mapping
 
 from controller_fmu.levant import LEVANT_LAMBDAS, levant_gains
-from fmu_support.params import Param, non_negative, positive
+from fmu_support.params import (
+    ANGLE,
+    BULK_MODULUS,
+    DISPLACEMENT,
+    FLOW_GAIN,
+    FREQUENCY,
+    INERTIA,
+    RATE_1_PER_S,
+    SUPPLY_PRESSURE,
+    VOLUME,
+    Param,
+    non_negative,
+    positive,
+)
 
 # Lipschitz constants of the plain differentiators (docs/deviations.md, "Differentiator gains"):
 # the sampling-error scale L T^2 of the estimated derivative at T = 1 ms is 1e-4 of the amplitude
@@ -51,9 +64,21 @@ X3_KNOWN_INPUT: dict[str, float] = {"diff_known_input": 2} | {
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
     positive(
-        "lam", "lambda", "1/s", 1000.0, "sliding-surface gain lambda, s = e2 + lambda e1 (14)"
+        "lam",
+        "lambda",
+        "1/s",
+        1000.0,
+        "sliding-surface gain lambda, s = e2 + lambda e1 (14)",
+        **RATE_1_PER_S,
     ),
-    positive("k", "k", "1/s", K_SURFACE, "auxiliary-surface gain k, sigma = s' + k s (15)"),
+    positive(
+        "k",
+        "k",
+        "1/s",
+        K_SURFACE,
+        "auxiliary-surface gain k, sigma = s' + k s (15)",
+        **RATE_1_PER_S,
+    ),
     non_negative("eta1", "eta_1", "rad/s3", 1000.0, "switching gain eta_1 on sgn(sigma), (43)"),
     non_negative("eta2", "eta_2", "1/s", 250.0, "proportional reaching gain eta_2 on sigma, (43)"),
     non_negative(
@@ -285,13 +310,48 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         integer=True,
     ),
     # known plant data (Section 2: D_m and J known) and the datasheet nominal of g2
-    positive("D_m", "D_m", "m3/rad", 5.8e-5, "radian displacement, x3 = D_m p_L / J (11)"),
-    positive("J", "J", "kg.m2", 0.2, "moment of inertia of the load (11)"),
+    positive(
+        "D_m",
+        "D_m",
+        "m3/rad",
+        5.8e-5,
+        "radian displacement, x3 = D_m p_L / J (11)",
+        **DISPLACEMENT,
+    ),
+    positive("J", "J", "kg.m2", 0.2, "moment of inertia of the load (11)", **INERTIA),
     positive("u_max", "u_max", "V", 10.0, "servo-valve input limit; the output is clipped to it"),
-    positive("P_s", "P_s", "Pa", 1e7, "supply pressure, for the nominal g2 and the x3 range"),
-    positive("beta_e_nom", "beta_e0", "Pa", 7e8, "nominal bulk modulus (Table 2), nominal g2"),
-    positive("k_t_nom", "k_t0", "m3/(s.V.Pa0.5)", 1e-8, "nominal flow gain (Table 2), nominal g2"),
-    positive("V_t_nom", "V_t0", "m3", 1e-4, "nominal control volume (Table 2), nominal g2"),
+    positive(
+        "P_s",
+        "P_s",
+        "Pa",
+        1e7,
+        "supply pressure, for the nominal g2 and the x3 range",
+        **SUPPLY_PRESSURE,
+    ),
+    positive(
+        "beta_e_nom",
+        "beta_e0",
+        "Pa",
+        7e8,
+        "nominal bulk modulus (Table 2), nominal g2",
+        **BULK_MODULUS,
+    ),
+    positive(
+        "k_t_nom",
+        "k_t0",
+        "m3/(s.V.Pa0.5)",
+        1e-8,
+        "nominal flow gain (Table 2), nominal g2",
+        **FLOW_GAIN,
+    ),
+    positive(
+        "V_t_nom",
+        "V_t0",
+        "m3",
+        1e-4,
+        "nominal control volume (Table 2), nominal g2",
+        **VOLUME,
+    ),
     positive("c_v", "c_v", "1/V", 10.0, "valve-flow smoothing tanh(c_v u) of (10)-(12)"),
     Param(
         "g2_floor",
@@ -304,8 +364,24 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         lower_open=True,
     ),
     # reference (65)/(66)
-    positive("ref_amplitude", "A", "rad", math.pi / 8, "reference amplitude, (65)-(66)"),
-    positive("ref_frequency", "w", "rad/s", math.pi / 2, "reference angular frequency, (65)-(66)"),
+    positive(
+        "ref_amplitude",
+        "A",
+        "rad",
+        math.pi / 8,
+        "reference amplitude, (65)-(66)",
+        upper=1e3,
+        bounds=ANGLE["bounds"],
+    ),
+    positive(
+        "ref_frequency",
+        "w",
+        "rad/s",
+        math.pi / 2,
+        "reference angular frequency, (65)-(66)",
+        upper=FREQUENCY["upper"],
+        bounds=FREQUENCY["bounds"],
+    ),
 )
 
 # The Section 5.1 item-1 values as printed (with the typo fixes of docs/deviations.md only)

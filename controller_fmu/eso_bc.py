@@ -63,28 +63,77 @@ import numpy as np
 
 from controller_fmu.sampled import NS_PER_S, discretise
 from controller_fmu.trajectories import Reference
-from fmu_support.params import Param, non_negative, positive, resolve
+from fmu_support.params import (
+    ANGLE,
+    BULK_MODULUS,
+    DISPLACEMENT,
+    FLOW_GAIN,
+    FREQUENCY,
+    INERTIA,
+    LEAKAGE_CONSTANT,
+    LEAKAGE_LINEAR,
+    LEAKAGE_QUADRATIC,
+    OBSERVER_BANDWIDTH,
+    SUPPLY_PRESSURE,
+    VOLUME,
+    Param,
+    non_negative,
+    positive,
+    resolve,
+)
 
 ESO_BC_PARAMETERS: tuple[Param, ...] = (
     # gains, section 5.1 item 3
     positive("k1", "k_1", "1/s", 450.0, "backstepping gain on z1, eq. (59)"),
     positive("k2", "k_2", "1/s", 350.0, "backstepping gain on z2, eq. (59)"),
     positive("k3", "k_3", "1/s", 350.0, "backstepping gain on z3, eq. (59)"),
-    positive("omega1", "omega_1", "rad/s", 1000.0, "bandwidth of the (x1, x2, d1) ESO, eq. (60)"),
-    positive("omega2", "omega_2", "rad/s", 1000.0, "bandwidth of the (x3, d2) ESO, eq. (60)"),
+    positive(
+        "omega1",
+        "omega_1",
+        "rad/s",
+        1000.0,
+        "bandwidth of the (x1, x2, d1) ESO, eq. (60)",
+        **OBSERVER_BANDWIDTH,
+    ),
+    positive(
+        "omega2",
+        "omega_2",
+        "rad/s",
+        1000.0,
+        "bandwidth of the (x3, d2) ESO, eq. (60)",
+        **OBSERVER_BANDWIDTH,
+    ),
     # Table 2: nominal hydraulics and viscous friction
     non_negative("B0", "B_0", "N.m.s/rad", 80.0, "nominal viscous friction, Table 2"),
-    positive("beta_e0", "beta_e0", "Pa", 7e8, "nominal bulk modulus, Table 2"),
-    positive("k_t0", "k_t0", "m3/(s.V.Pa0.5)", 1e-8, "nominal load flow coefficient, Table 2"),
-    positive("V_t0", "V_t0", "m3", 1e-4, "nominal control volume, Table 2"),
-    non_negative("C00", "C_00", "m3/(s.Pa2)", 0.0, "nominal quadratic leakage, Table 2 (blank)"),
-    non_negative("C10", "C_10", "m3/(s.Pa)", 1e-12, "nominal linear leakage, Table 2"),
-    Param("C20", "C_20", "m3/s", 0.0, "nominal constant leakage, Table 2 (blank)"),
+    positive("beta_e0", "beta_e0", "Pa", 7e8, "nominal bulk modulus, Table 2", **BULK_MODULUS),
+    positive(
+        "k_t0",
+        "k_t0",
+        "m3/(s.V.Pa0.5)",
+        1e-8,
+        "nominal load flow coefficient, Table 2",
+        **FLOW_GAIN,
+    ),
+    positive("V_t0", "V_t0", "m3", 1e-4, "nominal control volume, Table 2", **VOLUME),
+    non_negative(
+        "C00",
+        "C_00",
+        "m3/(s.Pa2)",
+        0.0,
+        "nominal quadratic leakage, Table 2 (blank)",
+        **LEAKAGE_QUADRATIC,
+    ),
+    non_negative(
+        "C10", "C_10", "m3/(s.Pa)", 1e-12, "nominal linear leakage, Table 2", **LEAKAGE_LINEAR
+    ),
+    Param(
+        "C20", "C_20", "m3/s", 0.0, "nominal constant leakage, Table 2 (blank)", **LEAKAGE_CONSTANT
+    ),
     # not in Table 2: taken from Table 1 (docs/deviations.md)
     non_negative("tau_c0", "tau_c0", "N.m", 35.0, "nominal Coulomb friction (Table 1 value)"),
     non_negative("tau_s0", "tau_s0", "N.m", 40.0, "nominal Stribeck friction (Table 1 value)"),
     positive("omega_s", "omega_s", "rad/s", 0.01, "nominal Stribeck velocity (Table 1 value)"),
-    positive("P_s", "P_s", "Pa", 1e7, "nominal supply pressure (Table 1 value)"),
+    positive("P_s", "P_s", "Pa", 1e7, "nominal supply pressure (Table 1 value)", **SUPPLY_PRESSURE),
     non_negative(
         "c_f",
         "c_f",
@@ -93,11 +142,25 @@ ESO_BC_PARAMETERS: tuple[Param, ...] = (
         "friction smoothing tanh(c_f x2h) of the controller's own f10 (not the plant's c_f)",
     ),
     # interface: known plant constants, valve limit, reference
-    positive("D_m", "D_m", "m3/rad", 5.8e-5, "radian displacement, known; x3 = D_m p_L / J"),
-    positive("J", "J", "kg.m2", 0.2, "load inertia, known; x3 = D_m p_L / J"),
+    positive(
+        "D_m",
+        "D_m",
+        "m3/rad",
+        5.8e-5,
+        "radian displacement, known; x3 = D_m p_L / J",
+        **DISPLACEMENT,
+    ),
+    positive("J", "J", "kg.m2", 0.2, "load inertia, known; x3 = D_m p_L / J", **INERTIA),
     positive("u_max", "u_max", "V", 10.0, "servo-valve input limit: u is clipped to +-u_max"),
-    Param("ref_amplitude", "A", "rad", math.pi / 8, "amplitude A of x1d, eqs. (65)-(66)"),
-    Param("ref_frequency", "w", "rad/s", math.pi / 2, "angular frequency w of x1d, eqs. (65)-(66)"),
+    Param("ref_amplitude", "A", "rad", math.pi / 8, "amplitude A of x1d, eqs. (65)-(66)", **ANGLE),
+    Param(
+        "ref_frequency",
+        "w",
+        "rad/s",
+        math.pi / 2,
+        "angular frequency w of x1d, eqs. (65)-(66)",
+        **FREQUENCY,
+    ),
     Param(
         "n_sub",
         "-",

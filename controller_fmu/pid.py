@@ -25,7 +25,16 @@ import math
 
 from controller_fmu.sampled import NS_PER_S
 from controller_fmu.trajectories import Reference
-from fmu_support.params import Param, non_negative, positive, resolve
+from fmu_support.params import (
+    ANGLE,
+    DISPLACEMENT,
+    FREQUENCY,
+    INERTIA,
+    Param,
+    non_negative,
+    positive,
+    resolve,
+)
 
 PID_PARAMETERS: tuple[Param, ...] = (
     non_negative("Kp", "K_p", "V/rad", 750.0, "proportional gain on e = x1d - theta, section 5.1"),
@@ -37,12 +46,29 @@ PID_PARAMETERS: tuple[Param, ...] = (
         "s",
         2e-3,
         "time constant of the derivative filter s/(T_f s + 1) on the measured theta",
+        lower=1e-6,
+        upper=1e3,
+        bounds="from 1 us, below any sampling step, to 1e3 s, where no derivative action is left",
     ),
     positive("u_max", "u_max", "V", 10.0, "servo-valve input limit; the integral clamps there"),
-    positive("D_m", "D_m", "m3/rad", 5.8e-5, "radian displacement (interface; unused by PID)"),
-    positive("J", "J", "kg.m2", 0.2, "load inertia (interface; unused by PID)"),
-    Param("ref_amplitude", "A", "rad", math.pi / 8, "amplitude A of x1d, eqs. (65)-(66)"),
-    Param("ref_frequency", "w", "rad/s", math.pi / 2, "angular frequency w of x1d, eqs. (65)-(66)"),
+    positive(
+        "D_m",
+        "D_m",
+        "m3/rad",
+        5.8e-5,
+        "radian displacement (interface; unused by PID)",
+        **DISPLACEMENT,
+    ),
+    positive("J", "J", "kg.m2", 0.2, "load inertia (interface; unused by PID)", **INERTIA),
+    Param("ref_amplitude", "A", "rad", math.pi / 8, "amplitude A of x1d, eqs. (65)-(66)", **ANGLE),
+    Param(
+        "ref_frequency",
+        "w",
+        "rad/s",
+        math.pi / 2,
+        "angular frequency w of x1d, eqs. (65)-(66)",
+        **FREQUENCY,
+    ),
 )
 
 

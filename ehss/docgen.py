@@ -48,9 +48,10 @@ def render() -> str:
         ]
         for p in table:
             default = int(p.default) if p.integer else f"{p.default:.10g}"
+            why = f" Domain: {p.bounds}." if p.bounds else ""
             lines.append(
                 f"| `{p.name}` | {p.symbol} | {p.unit} | {default} | {_domain(p)} | "
-                f"{p.description} |"
+                f"{p.description}{why} |"
             )
     return "\n".join(lines) + "\n"
 

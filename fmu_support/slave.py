@@ -344,9 +344,6 @@ class TableSlave(Fmi2Slave):
         return snap(current_time), round((current_time + step_size) * _NS)
 
     def terminate(self) -> None:
-        if self._failure is not None:
-            self._fail(f"fmi2Terminate: {self._failure}")
-            return
         self._phase = "terminated"
 
     def _check_inputs(self) -> None:
