@@ -15,8 +15,9 @@ of the right-hand side at rest (omega = 0, p_L = 0):
 
 A parameter set whose largest rate exceeds MAX_RATE is refused at initialization: at that rate a
 1 ms communication step takes about 1,500 trial steps (a fifth of a second of computing), and
-ten times the rate reaches the integrator's work limit per call (plant_fmu/integrator.py). Table 1's values give 637 1/s
-(the hydraulic resonance); the reproduction's c_f = 100 s/rad gives 3.8e4 1/s.
+ten times the rate reaches the integrator's work limit per call (plant_fmu/integrator.py).
+Table 1's values give 637 1/s (the hydraulic resonance); the reproduction's c_f = 100 s/rad
+gives 3.8e4 1/s.
 The Stribeck slope tau_s0 / (omega_s J) is left out: it acts only within omega_s of rest, where
 the integrator locates the friction switches, and costs nothing measurable (omega_s = 1e-5 rad/s:
 1.4 trial steps per 1 ms step, as at Table 1's value).
