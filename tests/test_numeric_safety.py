@@ -25,6 +25,7 @@ from plant_fmu.integrator import DormandPrince
 from plant_fmu.model import EhssPlant
 from plant_fmu.slave import EhssPlantSlave
 from plant_fmu.stiffness import MAX_RATE, rates
+from tests.slaves import SLAVES
 
 H = 1e-3
 ERROR = 3
@@ -183,3 +184,17 @@ def test_the_tiniest_inertia_of_the_table_is_refused_by_name(fmu_dir: Path) -> N
 def test_the_nominal_plant_is_far_from_the_stiffness_limit() -> None:
     for c_f in (0.0, 100.0):
         assert max(rates(EhssPlant(c_f=c_f).params).values()) < MAX_RATE / 100
+
+
+@pytest.mark.parametrize("slave", SLAVES, ids=[s.MODEL_IDENTIFIER for s in SLAVES])
+def test_no_real_parameter_value_gives_fmi2ok_with_a_non_finite_output(
+    fmu_dir: Path, slave: type
+) -> None:
+    """Every Real parameter at extreme values, in its domain or not: each run either goes
+    through 30 steps with finite outputs or ends in fmi2Error with a logged sentence."""
+    for p in slave.PARAMETERS:
+        if p.integer:
+            continue
+        for value in (1e-300, 1e300, -1e300, 1e-12, 1e12, -1e12):
+            with instance(fmu_dir / f"{slave.MODEL_IDENTIFIER}.fmu") as fmu:
+                run_until_error(fmu, slave, {p.name: value}, 30)
