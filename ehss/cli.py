@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -38,12 +39,13 @@ def _assignment(text: str) -> tuple[str, str, float]:
 
 def _simulate(args: argparse.Namespace) -> int:
     from ehss.master import SimulationError, SimulationInterrupted, simulate_ssp
+    from ehss.names import check_plain_name
     from ehss.results import write_run
 
     overrides: dict[str, dict[str, float]] = {}
     for comp, var, value in args.set or ():
         overrides.setdefault(comp, {})[var] = value
-    name = args.name or Path(args.ssp).stem
+    name = check_plain_name(args.name or Path(os.path.abspath(args.ssp)).stem, "--name")
     try:
         result = simulate_ssp(
             Path(args.ssp),
@@ -257,15 +259,21 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; SIGTERM ends it as Ctrl-C does (temporary folders removed, partial
+    results written), with exit status 143 instead of 130."""
+    from ehss.signals import sigterm_as_sigint
+
     args = make_parser().parse_args(argv)
-    try:
-        return args.run(args)
-    except KeyboardInterrupt:
-        print("ehss: interrupted", file=sys.stderr)
-        return 130
-    except Exception as err:  # one readable line, never a traceback
-        print(f"ehss {args.command}: {err}", file=sys.stderr)
-        return 1
+    with sigterm_as_sigint() as terminated:
+        try:
+            code = args.run(args)
+        except KeyboardInterrupt:
+            print(f"ehss: {'terminated' if terminated[0] else 'interrupted'}", file=sys.stderr)
+            code = 130
+        except Exception as err:  # one readable line, never a traceback
+            print(f"ehss {args.command}: {err}", file=sys.stderr)
+            code = 1
+    return 143 if code == 130 and terminated[0] else code
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ import numpy as np
 from ehss.atomic import atomic_path
 from ehss.master import Result
 from ehss.metrics import tracking_metrics
+from ehss.names import check_plain_name
 
 
 def _write_text(target: Path, write: Callable[[TextIO], None]) -> Path:
@@ -139,9 +140,14 @@ def plot_loop(result: Result, target: Path) -> Path | None:
 def write_run(result: Result, out_dir: Path, name: str) -> list[Path]:
     """Write ``<name>.csv``, ``<name>.json`` and ``<name>.png`` of a complete run (removing an
     older ``<name>.incomplete.*``), or ``<name>.incomplete.csv``/``.json`` of one that stopped
-    early; returns the files written."""
+    early (removing an older complete ``<name>.*`` first, so no earlier complete run ever stands
+    beside the newer incomplete one); returns the files written. ``name`` must be a plain file
+    name: nothing is written outside ``out_dir``."""
+    check_plain_name(name, "run name")
     out_dir = Path(out_dir)
     if not result.complete:
+        for suffix in (".json", ".csv", ".png"):  # the JSON first: it is what says complete
+            (out_dir / f"{name}{suffix}").unlink(missing_ok=True)
         return [
             write_csv(result, out_dir / f"{name}.incomplete.csv"),
             write_json(result, out_dir / f"{name}.incomplete.json"),

@@ -5,7 +5,9 @@
 appends one row per sample to ``out/samples.csv`` as soon as it is done (flushed and synced), so
 an interrupted sweep keeps what it did and a rerun of the same spec into the same folder runs
 only the rest. The packages are copied into ``out/packages/`` when a sweep starts: a resumed
-sweep runs the very FMUs it started with, whatever ``ehss build`` did since.
+sweep runs the very FMUs it started with, whatever ``ehss build`` did since. A sweep writes only
+into a folder that is new, empty or its own (it holds the sweep's ``spec.json``), and a restart
+removes only the files the sweep itself wrote: nothing of a user's is overwritten or removed.
 
 Metrics: M_e, mu_e, sigma_e (eqs. (62)-(64), ehss.metrics) of the TRUE tracking error
 e1 = plant.theta_true - ctrl.theta_ref (the controller's own e1 uses the measured, noisy theta),
@@ -29,7 +31,6 @@ import io
 import json
 import math
 import os
-import shutil
 import signal
 import sys
 import tempfile
@@ -46,7 +47,9 @@ from typing import Any
 from ehss.atomic import atomic_path
 from ehss.master import SimulationError, SimulationInterrupted, simulate_ssp
 from ehss.metrics import tracking_metrics
+from ehss.names import plain_name_problem
 from ehss.packages import load_table
+from ehss.signals import sigterm_as_sigint
 from ehss.ssp import open_ssp
 from ehss.sweep_spec import SweepSpec, check_support, draw, load_spec
 from fmu_support.params import defaults
@@ -69,6 +72,8 @@ RESULT_COLUMNS = (
 _INT = {"sample", "seed", "noise_seed"}
 _STR = {"loop", "scenario", "status", "error"}
 TABLE = "samples.csv"
+SPEC_FILE = "spec.json"  # marks a folder as a sweep's own
+OWN_FILES = (TABLE, "runs.jsonl")  # what a restart removes, with the packages it froze
 CONNECT_TIMEOUT = "20s"  # to reach a Dask scheduler
 
 
@@ -210,9 +215,12 @@ def _text(value: Any) -> str:
 
 
 def _value(column: str, text: str) -> Any:
+    """The typed value of one cell; ValueError when the text is not of the column's type."""
     if column in _STR:
         return text
     if column == "diverged":
+        if text not in ("true", "false"):
+            raise ValueError("not true or false")
         return text == "true"
     if column in _INT:
         return int(text)
@@ -220,15 +228,35 @@ def _value(column: str, text: str) -> Any:
 
 
 def read_table(path: Path) -> list[dict[str, Any]]:
-    """The rows of a sweep table, typed; a last line cut short by an interruption is ignored."""
-    text = Path(path).read_text(encoding="utf-8")
+    """The rows of a sweep table, typed; a last line cut short by an interruption is ignored.
+    A damaged row (another number of fields, a cell not of its column's type) is a SweepError
+    naming its line and column."""
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
     if not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
     reader = csv.reader(io.StringIO(text))
     header = next(reader, None)
     if header is None:
         return []
-    return [{c: _value(c, v) for c, v in zip(header, row, strict=True)} for row in reader]
+    damaged = "the table was edited or damaged: mend or delete that line, or --restart"
+    rows = []
+    for row in reader:
+        at = f"{path}, line {reader.line_num}"
+        if len(row) != len(header):
+            raise SweepError(
+                f"{at}: {len(row)} fields where the header has {len(header)}; {damaged}"
+            )
+        typed = {}
+        for column, cell in zip(header, row, strict=True):
+            try:
+                typed[column] = _value(column, cell)
+            except ValueError:
+                raise SweepError(
+                    f"{at}: {column} = {cell!r} is not a value of that column; {damaged}"
+                ) from None
+        rows.append(typed)
+    return rows
 
 
 class _Appender:
@@ -293,14 +321,45 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _sources(spec: SweepSpec, fmus: Path, out: Path, restart: bool) -> tuple[dict[str, Path], bool]:
-    """The packages to run by name, and whether the sweep is new: a resumed sweep (same spec,
-    ``out/spec.json``) runs the copies in ``out/packages`` (checked against their sha256), a
-    new one those in ``fmus``. Nothing is written here."""
-    meta = out / "spec.json"
+def sweep_folder(out: Path) -> dict[str, Any] | None:
+    """The ``spec.json`` document of the sweep in ``out``, or None when ``out`` is new (absent)
+    or an empty folder. Any other path is refused with a SweepError: a sweep writes only into a
+    folder that is new, empty or its own, so nothing of a user's is overwritten or removed."""
+    if not os.path.lexists(out):
+        return None
+    if not out.is_dir():
+        raise SweepError(f"{out}: not a folder; give a new or empty --out")
+    meta = out / SPEC_FILE
+    if os.path.lexists(meta):
+        try:
+            doc = json.loads(meta.read_text(encoding="utf-8")) if meta.is_file() else None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            doc = None
+        if (
+            isinstance(doc, dict)
+            and isinstance(doc.get("spec"), dict)
+            and isinstance(doc.get("packages"), dict)
+        ):
+            return doc
+        raise SweepError(f"{meta}: not the spec.json of a sweep; give a new or empty --out")
+    if any(out.iterdir()):
+        raise SweepError(
+            f"{out}: the folder holds files and no sweep ({SPEC_FILE}); give a new or empty "
+            "--out (nothing in it was touched)"
+        )
+    return None
+
+
+def _sources(
+    spec: SweepSpec, fmus: Path, out: Path, restart: bool
+) -> tuple[dict[str, Path], dict[str, Any] | None, bool]:
+    """The packages to run by name, the folder's ``spec.json`` document (None for a new or empty
+    folder; ``sweep_folder`` refuses any other) and whether the sweep is new: a resumed sweep
+    (same spec) runs the copies in ``out/packages`` (checked against their sha256), a new one
+    those in ``fmus``. Nothing is written here."""
+    doc = sweep_folder(out)
     names = [f"{loop}_{scen}" for loop in spec.loops for scen in spec.scenarios]
-    if meta.is_file() and not restart:
-        doc = json.loads(meta.read_text(encoding="utf-8"))
+    if doc is not None and not restart:
         if json.dumps(doc.get("spec"), sort_keys=True) != spec.fingerprint():
             raise SweepError(
                 f"{out} holds a sweep of another spec: give another --out, or --restart"
@@ -309,33 +368,42 @@ def _sources(spec: SweepSpec, fmus: Path, out: Path, restart: bool) -> tuple[dic
         for name, path in packages.items():
             if not path.is_file() or _sha256(path) != doc["packages"].get(name):
                 raise SweepError(f"{path}: missing or changed since the sweep started: --restart")
-        return packages, False
-    if (out / TABLE).is_file() and not restart:
-        raise SweepError(
-            f"{out / TABLE} has no spec.json beside it: give another --out, or --restart"
-        )
+        return packages, doc, False
     missing = [n for n in names if not (fmus / f"{n}.ssp").is_file()]
     if missing:
         raise SweepError(f"no package {fmus / missing[0]}.ssp: run `ehss build` first")
-    return {n: fmus / f"{n}.ssp" for n in names}, True
+    return {n: fmus / f"{n}.ssp" for n in names}, doc, True
 
 
-def _freeze(spec: SweepSpec, sources: Mapping[str, Path], out: Path) -> dict[str, Path]:
-    """Start a sweep in ``out``: earlier results removed, the packages copied into
-    ``out/packages`` and recorded with the spec in ``out/spec.json``; returns the copies."""
+def _freeze(
+    spec: SweepSpec, sources: Mapping[str, Path], out: Path, previous: Mapping[str, Any] | None
+) -> dict[str, Path]:
+    """Start a sweep in ``out`` (new, empty, or the sweep ``previous`` documents: a restart):
+    the earlier sweep's own files removed (its table, run log and frozen packages, nothing
+    else), the spec and the packages' sha256 recorded in ``out/spec.json``, then the packages
+    copied into ``out/packages``; returns the copies. ``spec.json`` is there before anything
+    else is written, so an interrupted start leaves a folder that is still the sweep's own
+    (its resume asks for --restart)."""
     frozen = out / "packages"
-    for path in (out / TABLE, out / "spec.json", out / "runs.jsonl"):
-        path.unlink(missing_ok=True)
-    shutil.rmtree(frozen, ignore_errors=True)
-    frozen.mkdir(parents=True)
-    packages = {}
-    for name, source in sources.items():
-        with atomic_path(frozen / f"{name}.ssp") as tmp:
-            shutil.copyfile(source, tmp)
-        packages[name] = frozen / f"{name}.ssp"
-    doc = {"spec": spec.to_dict(), "packages": {n: _sha256(p) for n, p in packages.items()}}
-    with atomic_path(out / "spec.json") as tmp:
+    out.mkdir(parents=True, exist_ok=True)
+    for name in OWN_FILES:  # the old rows first: they must never pass for the new spec's
+        (out / name).unlink(missing_ok=True)
+    data = {name: source.read_bytes() for name, source in sources.items()}
+    doc = {
+        "spec": spec.to_dict(),
+        "packages": {n: hashlib.sha256(d).hexdigest() for n, d in data.items()},
+    }
+    with atomic_path(out / SPEC_FILE) as tmp:
         tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    for name in (previous or {}).get("packages", {}):
+        if name not in data and plain_name_problem(name) is None:
+            (frozen / f"{name}.ssp").unlink(missing_ok=True)
+    frozen.mkdir(exist_ok=True)
+    packages = {}
+    for name, content in data.items():
+        with atomic_path(frozen / f"{name}.ssp") as tmp:
+            tmp.write_bytes(content)
+        packages[name] = frozen / f"{name}.ssp"
     return packages
 
 
@@ -377,9 +445,44 @@ def plan(spec: SweepSpec, packages: Mapping[str, Path]) -> list[Task]:
 # -- engines -----------------------------------------------------------------------------------
 
 
-def _ignore_sigint() -> None:
-    """Pool workers leave Ctrl-C to the parent, which stops the sweep between samples."""
+PARENT_POLL_S = 0.5  # how often a pool worker checks that its parent is alive
+_WORKER = {"busy": False, "stop": False}  # a pool worker's state (see _worker_start)
+_WORKER_LOCK = threading.Lock()
+
+
+def _worker_start(parent: int) -> None:
+    """Initializer of a pool worker. Ctrl-C is left to the parent, which stops the sweep
+    between samples. A thread watches for the parent's death (a SIGKILLed sweep never sends
+    the shutdown its workers wait for) and for SIGTERM: then an idle worker exits at once, a
+    busy one interrupts its sample (its temporary folders removed) and exits after it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, lambda signum, frame: _WORKER.update(stop=True))
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent and not _WORKER["stop"]:
+        time.sleep(PARENT_POLL_S)
+    with _WORKER_LOCK:
+        _WORKER["stop"] = True
+        if not _WORKER["busy"]:
+            os._exit(1)
+    os.kill(os.getpid(), signal.SIGINT)  # the master ends the run after its current step
+
+
+def _pooled(ssp: Path, task: Task) -> dict[str, Any]:
+    """``run_sample`` in a pool worker; the worker exits after it when told to stop."""
+    with _WORKER_LOCK:
+        if _WORKER["stop"]:
+            os._exit(1)
+        _WORKER["busy"] = True
+    try:
+        return run_sample(ssp, task)
+    finally:
+        with _WORKER_LOCK:
+            _WORKER["busy"] = False
+            if _WORKER["stop"]:
+                os._exit(1)
 
 
 def _local(tasks: Sequence[Task], packages: Mapping[str, Path], workers: int) -> Iterator[dict]:
@@ -387,9 +490,14 @@ def _local(tasks: Sequence[Task], packages: Mapping[str, Path], workers: int) ->
         for task in tasks:
             yield run_sample(packages[task.package], task)
         return
-    pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_ignore_sigint)
+    pool = ProcessPoolExecutor(
+        workers,
+        mp_context=get_context("spawn"),
+        initializer=_worker_start,
+        initargs=(os.getpid(),),
+    )
     try:
-        pending = {pool.submit(run_sample, packages[t.package], t) for t in tasks}
+        pending = {pool.submit(_pooled, packages[t.package], t) for t in tasks}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
@@ -456,10 +564,10 @@ def run_sweep(
     if workers is not None and workers < 1:
         raise SweepError(f"--workers {workers}: must be at least 1")
     out = Path(out)
-    packages, new = _sources(spec, Path(fmus), out, restart)
+    packages, previous, new = _sources(spec, Path(fmus), out, restart)
     tasks = plan(spec, packages)  # checks the spec against the nominal plants first
     if new:
-        packages = _freeze(spec, packages, out)
+        packages = _freeze(spec, packages, out, previous)
     table = out / TABLE
     writer = _Appender(table, table_columns(spec))
     done = {(r["loop"], r["scenario"], r["sample"]) for r in read_table(table)}
@@ -483,9 +591,8 @@ def run_sweep(
     )
     t0 = time.perf_counter()
     failures = 0
-    previous = _stop_on_sigterm()
     try:
-        with closing(rows):
+        with sigterm_as_sigint(), closing(rows):
             for row in rows:
                 writer.append(row)
                 outcome.ran += 1
@@ -498,25 +605,11 @@ def run_sweep(
     except (KeyboardInterrupt, SimulationInterrupted):
         outcome.interrupted = True
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
         outcome.wall_s = time.perf_counter() - t0
         bar.close()
         writer.close()
         _log_run(out, outcome)
     return outcome
-
-
-def _stop_on_sigterm() -> Any:
-    """In the main thread, make SIGTERM stop the sweep like Ctrl-C (rows kept, pool shut
-    down); returns the previous handler, or None where signals cannot be set."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def stop(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    return signal.signal(signal.SIGTERM, stop)
 
 
 def _log_run(out: Path, outcome: SweepOutcome) -> None:

@@ -294,10 +294,12 @@ def sweep_and_report(
     Returns the exit status: 0, or 130 when interrupted (what was done is kept)."""
     import sys
 
-    from ehss.sweep import read_spec, run_sweep
+    from ehss.sweep import SweepError, read_spec, run_sweep, sweep_folder
 
     spec = read_spec(Path(spec_path))
     out = Path(out) if out is not None else Path("results") / "sweeps" / spec.name
+    if report_only and sweep_folder(out) is None:  # the report goes only into a sweep's folder
+        raise SweepError(f"{out}: no sweep there (no spec.json) to report on")
     status = 0
     if not report_only:
         done = run_sweep(

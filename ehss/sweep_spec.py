@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from ehss.master import ORDERS
+from ehss.names import plain_name_problem
 from fmu_support.params import Param
 from plant_fmu.parameters import PLANT_PARAMETERS
 
@@ -171,6 +172,8 @@ def load_spec(
     and ``scenarios`` are the known loop and scenario names (ssp/packages.toml)."""
     path = Path(path)
     where = path.name
+    if path.exists() and not path.is_file():  # a FIFO or a device would block the read
+        raise SweepSpecError(f"{path}: not a regular file; a spec is a .toml, .yaml or .yml file")
     try:
         text = path.read_bytes()
     except OSError as err:
@@ -288,6 +291,9 @@ def parse_spec(
     if "name" in doc:
         if not isinstance(doc["name"], str) or not doc["name"].strip():
             raise SweepSpecError(f"{where}: name must be a non-empty string")
+        problem = plain_name_problem(doc["name"])
+        if problem is not None:  # it names the folder results/sweeps/<name>
+            raise SweepSpecError(f"{where}: name = {doc['name']!r} {problem}")
         kwargs["name"] = doc["name"]
     for key in ("stop", "step", "diverged_deg"):
         if key in doc:
