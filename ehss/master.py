@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from ehss.fmi_values import fmi_integer_problem
 from ehss.ssp import System, check_fmus, open_ssp, safe_extract
 
 DEFAULT_STEP = 1e-3
@@ -166,11 +167,10 @@ class _Instance:
         if v.type == "Real":
             self.fmu.setReal(vr, [float(value)])
         elif v.type in ("Integer", "Enumeration"):
-            if float(value) != int(float(value)):
-                raise SimulationError(
-                    f"{what}: {self.name}.{var} is {v.type}; {value!r} is not a whole number"
-                )
-            self.fmu.setInteger(vr, [int(float(value))])
+            problem = fmi_integer_problem(value)
+            if problem is not None:  # never wrapped modulo 2**32 by ctypes
+                raise SimulationError(f"{what}: {self.name}.{var} is {v.type}; {value!r} {problem}")
+            self.fmu.setInteger(vr, [int(float(value)) if not isinstance(value, int) else value])
         elif v.type == "Boolean":
             self.fmu.setBoolean(vr, [bool(value)])
         else:
@@ -298,9 +298,16 @@ def simulate(
         raise SimulationError(f"system '{system.name}' has no stopTime: give a stop time")
     if not (math.isfinite(h) and h > 0.0):
         raise SimulationError(f"step size {h!r} must be positive and finite")
-    n = round((float(t_end) - t0) / h)
+    steps = (float(t_end) - t0) / h
+    n = round(steps)
     if n < 1:
         raise SimulationError(f"stop time {t_end!r} leaves no step after start time {t0!r}")
+    if abs(steps - n) > 1e-6:  # a fixed-step run ends on its grid, never a step past stop
+        below, above = (f"{t0 + k * h:.12g}" for k in (math.floor(steps), math.ceil(steps)))
+        raise SimulationError(
+            f"stop time {t_end!r} is {steps:.6g} steps of {h!r} s after start time {t0!r}, "
+            f"not a whole number: give a stop time on the step grid, such as {below} or {above}"
+        )
     set_name, values = _parameter_values(system, parameter_set)
     overrides = {c: dict(v) for c, v in (overrides or {}).items()}
     for comp in overrides:

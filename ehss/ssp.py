@@ -3,9 +3,11 @@ plain data, and check it against the FMUs it names.
 
 Everything read from disk is treated as hostile: XML goes through defusedxml (no DTDs, no
 entities, no external references), zips are unpacked by ``safe_extract`` (no ``..`` or absolute
-entry names, no links, bounded size, never a write outside the destination), file references
-must stay inside the package. Every problem raises ``SspError`` with one sentence that names the
-file and what is wrong in it.
+entry names, no links, bounded size, never a write outside the destination), with one budget for
+everything a package expands to (its own zip and the FMU zips inside it, ``UnpackBudget``), file
+references must stay inside the package, and only regular files are opened (a FIFO would
+block). Every problem raises ``SspError`` with one sentence that names the file and what is
+wrong in it.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from xml.etree.ElementTree import Element, ParseError
 import defusedxml.ElementTree as SafeET
 from defusedxml import DefusedXmlException
 
+from ehss.fmi_values import fmi_integer_problem
+
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -34,8 +38,8 @@ SSD_NAME = "SystemStructure.ssd"
 OSP_ANNOTATION = "com.opensimulationplatform"
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 KINDS = ("input", "output", "parameter", "calculatedParameter", "inout")
-MAX_UNPACKED_BYTES = 2 * 1024**3  # a zip that unpacks to more than this is refused
-MAX_ENTRIES = 20_000
+MAX_UNPACKED_BYTES = 2 * 1024**3  # a package that unpacks to more than this is refused
+MAX_ENTRIES = 20_000  # ... or to more entries than this (its FMUs' included)
 
 Value = float | int | bool | str
 
@@ -147,6 +151,8 @@ def parse_xml(data: bytes, where: str) -> Element:
 def check_member_name(name: str, where: str) -> PurePosixPath:
     """A zip entry or package reference as a relative path that cannot leave its folder."""
     path = PurePosixPath(name.replace("\\", "/"))
+    if name and not path.parts:
+        raise SspError(f"{where}: refused: entry '{name}' names the folder itself, not a file")
     if not name or path.is_absolute() or name.startswith(("/", "\\")) or ":" in path.parts[0]:
         raise SspError(f"{where}: refused: entry '{name}' is an absolute path")
     if ".." in path.parts:
@@ -154,23 +160,60 @@ def check_member_name(name: str, where: str) -> PurePosixPath:
     return path
 
 
-def safe_extract(archive: Path, dest: Path) -> None:
+class UnpackBudget:
+    """What a package may still expand to, in bytes and entries, charged by every level of it
+    (the package's zip and each FMU zip inside it) against one limit: MAX_UNPACKED_BYTES and
+    MAX_ENTRIES when it is made. Sizes are the zip headers'; ``safe_extract`` refuses an entry
+    that holds more than its header says, so what is written stays within the budget."""
+
+    def __init__(self) -> None:
+        self.limit_bytes, self.limit_entries = MAX_UNPACKED_BYTES, MAX_ENTRIES
+        self.bytes, self.entries = MAX_UNPACKED_BYTES, MAX_ENTRIES
+
+    def charge(self, infos: list[zipfile.ZipInfo], where: str) -> None:
+        """Take ``infos``' entries and sizes from the budget; SspError when they exceed it."""
+        size = sum(i.file_size for i in infos)
+        if len(infos) > self.entries:
+            raise SspError(
+                f"{where}: refused: the package unpacks to more than {self.limit_entries} "
+                "entries (its FMUs included)"
+            )
+        if size > self.bytes:
+            raise SspError(
+                f"{where}: refused: the package unpacks to more than {self.limit_bytes} bytes "
+                "(its FMUs included)"
+            )
+        self.entries -= len(infos)
+        self.bytes -= size
+
+    def charge_zip(self, archive: Path, where: str) -> None:
+        """Charge what the zip ``archive`` unpacks to (nothing if it is not a readable zip:
+        whoever opens it then says so)."""
+        try:
+            with zipfile.ZipFile(archive) as zf:
+                infos = zf.infolist()
+        except (zipfile.BadZipFile, OSError):
+            return
+        self.charge(infos, where)
+
+
+def safe_extract(archive: Path, dest: Path, budget: UnpackBudget | None = None) -> None:
     """Unpack the zip ``archive`` into ``dest``, refusing anything that could write elsewhere.
 
-    Refused: entry names that are absolute or contain ``..``, symbolic links, more than
-    MAX_ENTRIES entries or MAX_UNPACKED_BYTES in all.
+    Refused: entry names that are absolute or contain ``..``, symbolic links, an archive that
+    is not a regular file, more entries or bytes than ``budget`` has left (default: a budget of
+    its own, MAX_ENTRIES entries and MAX_UNPACKED_BYTES).
     """
     where = archive.name
+    if not archive.is_file():
+        raise SspError(f"{where}: not a regular file")
     try:
         zf = zipfile.ZipFile(archive)
     except (zipfile.BadZipFile, OSError) as err:
         raise SspError(f"{where}: not a readable zip file ({err})") from None
     with zf:
         infos = zf.infolist()
-        if len(infos) > MAX_ENTRIES:
-            raise SspError(f"{where}: refused: {len(infos)} entries (at most {MAX_ENTRIES})")
-        if sum(i.file_size for i in infos) > MAX_UNPACKED_BYTES:
-            raise SspError(f"{where}: refused: it unpacks to more than {MAX_UNPACKED_BYTES} bytes")
+        (budget or UnpackBudget()).charge(infos, where)
         root = dest.resolve()
         for info in infos:
             rel = check_member_name(info.filename, where)
@@ -243,9 +286,13 @@ def _value(kind: str, text: str | None, what: str, where: str) -> Value:
         return value
     if kind in ("Integer", "Enumeration"):
         try:
-            return int(text)
+            value = int(text)
         except ValueError:
             raise SspError(f"{where}: {what} = '{text}' is not an integer") from None
+        problem = fmi_integer_problem(value)
+        if problem is not None:
+            raise SspError(f"{where}: {what} = '{text}' {problem}")
+        return value
     if kind == "Boolean":
         if text not in ("true", "false", "1", "0"):
             raise SspError(f"{where}: {what} = '{text}' is not a boolean")
@@ -493,20 +540,36 @@ def open_ssp(path: Path, check: bool = True) -> Iterator[System]:
     path = Path(path)
     if not path.exists():
         raise SspError(f"{path}: no such file or folder")
+    if not (path.is_dir() or path.is_file()):
+        raise SspError(f"{path}: not a regular file or a folder (a FIFO or a device?)")
+    budget = UnpackBudget()
     if path.is_dir() or path.suffix == ".ssd":
         system = read_ssd(path)
+        _charge_fmus(system, budget, path.name)
         if check:
             check_fmus(system)
         yield system
         return
     with tempfile.TemporaryDirectory(prefix="ehss_ssp_") as tmp:
-        safe_extract(path, Path(tmp))
+        safe_extract(path, Path(tmp), budget)
         if not (Path(tmp) / SSD_NAME).is_file():
             raise SspError(f"{path.name}: no {SSD_NAME} at the root of the package")
         system = read_ssd(Path(tmp))
+        _charge_fmus(system, budget, path.name)
         if check:
             check_fmus(system)
         yield system
+
+
+def _charge_fmus(system: System, budget: UnpackBudget, where: str) -> None:
+    """Charge ``budget`` with what each distinct FMU zip of ``system`` unpacks to (the master
+    extracts each one once), so that a package and its FMUs share one limit."""
+    seen: set[Path] = set()
+    for comp in system.components:
+        fmu = system.fmu_path(comp.name).resolve()
+        if fmu not in seen and fmu.is_file():
+            seen.add(fmu)
+            budget.charge_zip(fmu, f"{where}: {comp.source}")
 
 
 # -- checks against the FMUs --------------------------------------------------------------
@@ -522,6 +585,8 @@ def read_fmu_description(fmu: Path, where: str) -> Any:
         if not xml_path.is_file():
             raise SspError(f"{where}: {fmu.name} has no modelDescription.xml")
         data = xml_path.read_bytes()
+    elif not fmu.is_file():
+        raise SspError(f"{where}: {fmu.name} is not a regular file or a folder")
     else:
         try:
             with zipfile.ZipFile(fmu) as zf:

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from ehss.fmi_values import fmi_integer_problem
+
 BAND = 0.1  # band half-width, fraction of the reference signal's range
 MAX_OUTSIDE = 0.1  # fraction of samples allowed outside the band
 FOLDER = "documentation/reference"  # where an FMU ships its reference results
@@ -142,6 +144,19 @@ def simulate(
         raise ValidationError(f"{fmu.name}: simulation failed: {err}") from None
 
 
+def _check_integers(fmu: Path, start_values: Mapping[str, Any]) -> None:
+    """Refuse a start value of an Integer variable that fmi2Integer cannot hold (fmpy would
+    wrap it modulo 2**32)."""
+    from fmpy import read_model_description
+
+    types = {v.name: v.type for v in read_model_description(str(fmu)).modelVariables}
+    for name, value in start_values.items():
+        if types.get(name) in ("Integer", "Enumeration"):
+            problem = fmi_integer_problem(value)
+            if problem is not None:
+                raise ValidationError(f"--start-values {name} {value!r} {problem}")
+
+
 def validate_fmu(
     fmu: Path,
     inputs: Path | None = None,
@@ -174,6 +189,7 @@ def validate_fmu(
             raise ValidationError(f"{fmu.name} ships no {FOLDER}/*_ref.csv: pass --reference")
         if "_ref.opt" not in files:
             raise ValidationError(f"no _ref.opt beside {files['_ref.csv']} nor in {fmu.name}")
+        _check_integers(fmu, start_values or {})
         ref = read_csv(files["_ref.csv"])
         opts = read_opt(files["_ref.opt"])
         signals = read_csv(files["_in.csv"]) if "_in.csv" in files else None

@@ -122,13 +122,16 @@ def test_a_damaged_row_of_the_table_is_named(packages: Path, tmp_path: Path) -> 
         run_sweep(spec, tmp_path / "out", packages, workers=1, progress=False)
 
 
-def test_a_fifo_as_the_spec_is_refused_not_waited_on(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_a_fifo_as_the_spec_is_refused_not_waited_on(tmp_path: Path) -> None:
     fifo = tmp_path / "spec.toml"
     os.mkfifo(fifo)
-    assert main(["sweep", str(fifo)]) == 1  # reading it would block for ever
-    assert "spec.toml: not a regular file" in capsys.readouterr().err
+    done = subprocess.run(  # in its own process: reading the FIFO would block for ever
+        [sys.executable, "-m", "ehss.cli", "sweep", str(fifo)],
+        capture_output=True,
+        text=True,
+        timeout=EXITS_WITHIN_S,
+    )
+    assert done.returncode == 1 and "spec.toml: not a regular file" in done.stderr
 
 
 def _sweep_process(spec: Path, out: Path, packages: Path, tmp: Path, workers: int) -> Any:
