@@ -171,8 +171,9 @@ def test_the_workers_of_a_killed_sweep_exit_and_clean_up(packages: Path, tmp_pat
     tmp.mkdir()
     spec = spec_file(tmp_path, samples=40, stop=2.0)
     proc = _sweep_process(spec, tmp_path / "out", packages, tmp, workers=2)
+    workers: set[int] = set()
     try:
-        # both workers busy: a run's extracted FMUs are in the temporary folder
+        # a worker busy: a run's extracted FMUs are in the temporary folder
         _wait_until(lambda: any(n.startswith("ehss_fmus_") for n in _temporaries(tmp)), "a run")
         workers = _children(proc.pid)
         assert workers
@@ -181,8 +182,9 @@ def test_the_workers_of_a_killed_sweep_exit_and_clean_up(packages: Path, tmp_pat
         _wait_until(lambda: not any(_alive(w) for w in workers), "the orphaned workers")
     finally:
         proc.kill()
-        for w in _children(proc.pid):
-            os.kill(w, signal.SIGKILL)
+        for w in workers:  # whatever is left of them (none, unless the test failed)
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
     assert _temporaries(tmp) == []
 
 

@@ -44,16 +44,16 @@ def cli(*argv: str, tmp: Path | None = None) -> subprocess.CompletedProcess[str]
 # -- names and folders --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["../../x", "sub/x", "/tmp/ehss_abs_x", ".."])
+@pytest.mark.parametrize("name", ["../../x", "sub/x", "{absolute}", ".."])
 def test_a_run_name_that_would_leave_the_output_folder_is_refused(
     tiny_ssp: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str
 ) -> None:
     out = tmp_path / "a" / "b" / "out"
+    name = name.format(absolute=tmp_path / "x")
     argv = ["simulate", str(tiny_ssp), "--out", str(out), "--name", name, "--quiet"]
     assert main([*argv, "--stop", "0.01"]) == 1
     assert "--name" in one_line_error(capsys)
-    written = [p for p in tmp_path.rglob("*") if p.is_file()]
-    assert written == [] and not Path("/tmp/ehss_abs_x.csv").exists()
+    assert [p for p in tmp_path.rglob("*") if p.is_file()] == []
 
 
 # -- integers -----------------------------------------------------------------------------------
