@@ -129,6 +129,7 @@ def _sweep(args: argparse.Namespace) -> int:
         restart=args.restart,
         progress=not args.quiet,
         report_only=args.report_only,
+        docs=Path(args.docs) if args.docs else None,
     )
 
 
@@ -252,6 +253,9 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--restart", action="store_true", help="discard earlier results in --out")
     sweep.add_argument("--report-only", action="store_true", help="only rewrite the report")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.add_argument(
+        "--docs", metavar="DIR", help="also put the report into DIR/robustness.md and DIR/figures"
+    )
     sweep.set_defaults(run=_sweep)
     return parser
 

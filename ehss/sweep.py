@@ -1,6 +1,6 @@
 """Robustness sweeps: many seeded co-simulations of the loops through the FMUs and the master.
 
-``run_sweep(spec, out)`` runs every (loop, scenario, sample) of a ``SweepSpec``
+``run_sweep(spec, out)`` runs every (loop, scenario, order, sample) of a ``SweepSpec``
 (ehss.sweep_spec) once, through ``simulate_ssp`` on the packages ``<loop>_<scenario>.ssp``, and
 appends one row per sample to ``out/samples.csv`` as soon as it is done (flushed and synced), so
 an interrupted sweep keeps what it did and a rerun of the same spec into the same folder runs
@@ -52,7 +52,7 @@ from ehss.sweep_spec import SweepSpec, check_support, draw, load_spec
 from fmu_support.params import defaults
 from plant_fmu.parameters import PLANT_PARAMETERS
 
-KEY_COLUMNS = ("loop", "scenario", "sample", "seed")
+KEY_COLUMNS = ("loop", "scenario", "order", "sample", "seed")
 RESULT_COLUMNS = (
     "M_e_deg",
     "mu_e_deg",
@@ -67,7 +67,7 @@ RESULT_COLUMNS = (
     "error",
 )
 _INT = {"sample", "seed", "noise_seed"}
-_STR = {"loop", "scenario", "status", "error"}
+_STR = {"loop", "scenario", "order", "status", "error"}
 TABLE = "samples.csv"
 CONNECT_TIMEOUT = "20s"  # to reach a Dask scheduler
 
@@ -78,7 +78,8 @@ class SweepError(RuntimeError):
 
 @dataclass(frozen=True)
 class Task:
-    """One sample: a loop, a scenario, a sample index and the plant values drawn for it."""
+    """One sample: a loop, a scenario, a master order, a sample index and the plant values
+    drawn for it."""
 
     loop: str
     scenario: str
@@ -93,9 +94,9 @@ class Task:
     diverged_deg: float = 10.0
 
     @property
-    def key(self) -> tuple[str, str, int]:
-        """(loop, scenario, sample): what identifies a row."""
-        return self.loop, self.scenario, self.sample
+    def key(self) -> tuple[str, str, str, int]:
+        """(loop, scenario, order, sample): what identifies a row."""
+        return self.loop, self.scenario, self.order, self.sample
 
     @property
     def package(self) -> str:
@@ -160,6 +161,7 @@ def run_sample(ssp: Path, task: Task) -> dict[str, Any]:
     return {
         "loop": task.loop,
         "scenario": task.scenario,
+        "order": task.order,
         "sample": task.sample,
         "seed": task.seed,
         **dict(task.values),
@@ -340,8 +342,8 @@ def _freeze(spec: SweepSpec, sources: Mapping[str, Path], out: Path) -> dict[str
 
 
 def plan(spec: SweepSpec, packages: Mapping[str, Path]) -> list[Task]:
-    """Every task of the sweep, sample by sample (each sample over all loops and scenarios,
-    so a partial sweep covers the loops evenly)."""
+    """Every task of the sweep, sample by sample (each sample over all loops, scenarios and
+    orders, so a partial sweep covers the loops evenly)."""
     plant, ctrl = _components()
     nominal = {}
     for scen in spec.scenarios:
@@ -356,7 +358,7 @@ def plan(spec: SweepSpec, packages: Mapping[str, Path]) -> list[Task]:
         for loop in spec.loops:
             for scen in spec.scenarios:
                 values = draw(spec, i, nominal[scen][loop])
-                tasks.append(
+                tasks += [
                     Task(
                         loop,
                         scen,
@@ -365,12 +367,13 @@ def plan(spec: SweepSpec, packages: Mapping[str, Path]) -> list[Task]:
                         tuple(values.items()),
                         plant=plant,
                         ctrl=ctrl,
-                        order=spec.order,
+                        order=order,
                         step=spec.step,
                         stop=spec.stop,
                         diverged_deg=spec.diverged_deg,
                     )
-                )
+                    for order in spec.orders
+                ]
     return tasks
 
 
@@ -462,7 +465,7 @@ def run_sweep(
         packages = _freeze(spec, packages, out)
     table = out / TABLE
     writer = _Appender(table, table_columns(spec))
-    done = {(r["loop"], r["scenario"], r["sample"]) for r in read_table(table)}
+    done = {(r["loop"], r["scenario"], r["order"], r["sample"]) for r in read_table(table)}
     todo = [t for t in tasks if t.key not in done]
     if scheduler is not None:
         engine, rows = f"dask {scheduler}", _dask(todo, packages, scheduler)
@@ -537,9 +540,12 @@ def _log_run(out: Path, outcome: SweepOutcome) -> None:
 
 
 def sorted_rows(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> list[dict[str, Any]]:
-    """Rows in plan order (sample, loop, scenario of the spec), whatever order they finished."""
+    """Rows in plan order (sample, loop, scenario, order of the spec), whatever order they
+    finished."""
     loop = {name: i for i, name in enumerate(spec.loops)}
     scen = {name: i for i, name in enumerate(spec.scenarios)}
+    order = {name: i for i, name in enumerate(spec.orders)}
     return sorted(
-        (dict(r) for r in rows), key=lambda r: (r["sample"], loop[r["loop"]], scen[r["scenario"]])
+        (dict(r) for r in rows),
+        key=lambda r: (r["sample"], loop[r["loop"]], scen[r["scenario"]], order[r["order"]]),
     )

@@ -1,9 +1,12 @@
-"""The report of a robustness sweep: per loop and scenario the distribution of the maximum
-tracking error M_e (box plot, PNG), the failure rate and the worst sample with its parameters.
+"""The report of a robustness sweep: per loop, scenario and order the distribution of the
+maximum tracking error M_e (box plot, PNG), the failure rate and the worst sample with its
+parameters; for a grid study, M_e and the chattering index against the levels and the margins
+(ehss.sweep_grid_report).
 
 Written from ``out/samples.csv`` alone (ehss.sweep), so it can be made again at any time, also
-of a partial sweep: ``summary.csv`` (one row per loop and scenario), ``max_error.png`` and
-``report.md``.
+of a partial sweep: ``summary.csv`` (one row per loop, scenario and order), ``max_error.png``
+(draws) or ``grid.csv`` and ``grid_<block>.png`` (grids), and ``report.md``; ``publish`` puts
+the report into a docs page between markers.
 """
 
 from __future__ import annotations
@@ -12,12 +15,15 @@ import csv
 import io
 import json
 import math
+import re
+import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ehss import sweep_grid_report
 from ehss.atomic import atomic_path
 from ehss.sweep import TABLE, nominal_plant, read_table, sorted_rows
 from ehss.sweep_spec import SweepSpec
@@ -26,6 +32,7 @@ LABELS = {"arc": "ARC", "rbf_smc": "RBF-SMC", "eso_bc": "ESO-BC", "pid": "PID"}
 SUMMARY_COLUMNS = (
     "loop",
     "scenario",
+    "order",
     "samples",
     "diverged",
     "failure_rate",
@@ -56,62 +63,72 @@ def _worst(rows: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
     return max(rows, key=key)
 
 
+def _groups(spec: SweepSpec) -> list[tuple[str, str, str]]:
+    """(loop, scenario, order) of every group of the spec, in its order."""
+    return [(lp, sc, od) for lp in spec.loops for sc in spec.scenarios for od in spec.orders]
+
+
+def _in(group: tuple[str, str, str], r: Mapping[str, Any]) -> bool:
+    return (r["loop"], r["scenario"], r["order"]) == group
+
+
 def summarize(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> list[dict[str, Any]]:
-    """One row per loop and scenario with samples: failure rate (``diverged`` / samples), the
-    median, 95th percentile and maximum of M_e over the samples that did not diverge, medians
-    of mu_e, sigma_e and max |u|, and the worst sample."""
+    """One row per loop, scenario and order with samples: failure rate (``diverged`` /
+    samples), the median, 95th percentile and maximum of M_e over the samples that did not
+    diverge, medians of mu_e, sigma_e and max |u|, and the worst sample."""
     summary = []
-    for loop in spec.loops:
-        for scen in spec.scenarios:
-            group = [r for r in rows if r["loop"] == loop and r["scenario"] == scen]
-            if not group:
-                continue
-            ok = [r for r in group if not r["diverged"]]
+    for loop, scen, order in _groups(spec):
+        group = [r for r in rows if _in((loop, scen, order), r)]
+        if not group:
+            continue
+        ok = [r for r in group if not r["diverged"]]
 
-            def stat(col: str, q: float, ok: list = ok) -> float:
-                vals = [r[col] for r in ok]
-                return float(np.percentile(vals, q)) if vals else math.nan
+        def stat(col: str, q: float, ok: list = ok) -> float:
+            vals = [r[col] for r in ok]
+            return float(np.percentile(vals, q)) if vals else math.nan
 
-            worst = _worst(group)
-            n_div = sum(bool(r["diverged"]) for r in group)
-            summary.append(
-                {
-                    "loop": loop,
-                    "scenario": scen,
-                    "samples": len(group),
-                    "diverged": n_div,
-                    "failure_rate": n_div / len(group),
-                    "M_e_median_deg": stat("M_e_deg", 50),
-                    "M_e_p95_deg": stat("M_e_deg", 95),
-                    "M_e_max_deg": stat("M_e_deg", 100),
-                    "mu_e_median_deg": stat("mu_e_deg", 50),
-                    "sigma_e_median_deg": stat("sigma_e_deg", 50),
-                    "max_abs_u_median": stat("max_abs_u", 50),
-                    "worst_sample": worst["sample"],
-                    "worst_status": worst["status"],
-                    "worst_M_e_deg": worst["M_e_deg"],
-                }
-            )
+        worst = _worst(group)
+        n_div = sum(bool(r["diverged"]) for r in group)
+        summary.append(
+            {
+                "loop": loop,
+                "scenario": scen,
+                "order": order,
+                "samples": len(group),
+                "diverged": n_div,
+                "failure_rate": n_div / len(group),
+                "M_e_median_deg": stat("M_e_deg", 50),
+                "M_e_p95_deg": stat("M_e_deg", 95),
+                "M_e_max_deg": stat("M_e_deg", 100),
+                "mu_e_median_deg": stat("mu_e_deg", 50),
+                "sigma_e_median_deg": stat("sigma_e_deg", 50),
+                "max_abs_u_median": stat("max_abs_u", 50),
+                "worst_sample": worst["sample"],
+                "worst_status": worst["status"],
+                "worst_M_e_deg": worst["M_e_deg"],
+            }
+        )
     return summary
 
 
 def plot_max_error(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, target: Path) -> Path:
-    """Box plot of M_e per loop, one box per scenario, samples that did not diverge (log
-    scale; the diverged count is written above each box)."""
+    """Box plot of M_e per loop, one box per scenario (and order, when several), samples that
+    did not diverge (log scale; the diverged count is written above each box)."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    n_s = len(spec.scenarios)
+    boxes = [(sc, od) for sc in spec.scenarios for od in spec.orders]
+    n_s = len(boxes)
     width = 0.8 / n_s
     fig, ax = plt.subplots(figsize=(max(6.0, 1.8 * len(spec.loops) * n_s), 4.5))
     try:
         colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-        for j, scen in enumerate(spec.scenarios):
+        for j, (scen, order) in enumerate(boxes):
             data, pos, notes = [], [], []
             for i, loop in enumerate(spec.loops):
-                group = [r for r in rows if r["loop"] == loop and r["scenario"] == scen]
+                group = [r for r in rows if _in((loop, scen, order), r)]
                 vals = [r["M_e_deg"] for r in group if not r["diverged"]]
                 if not group:
                     continue
@@ -124,7 +141,7 @@ def plot_max_error(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, target: P
             for patch in box["boxes"]:
                 patch.set_facecolor(colors[j % len(colors)])
                 patch.set_alpha(0.6)
-            box["boxes"][0].set_label(scen)
+            box["boxes"][0].set_label(scen if len(spec.orders) == 1 else f"{scen}, {order}")
             for x, n in zip(pos, notes, strict=True):
                 if n:
                     ax.annotate(
@@ -154,16 +171,24 @@ def _g(value: float, digits: int = 3) -> str:
     return "-" if isinstance(value, float) and math.isnan(value) else f"{value:.{digits}g}"
 
 
+def _trajectory(s: Mapping[str, Any], orders: bool) -> str:
+    return f"{s['scenario']} | {s['order']}" if orders else s["scenario"]
+
+
 def results_table(summary: Sequence[Mapping[str, Any]]) -> str:
-    """The per-loop Markdown table of ``summarize``."""
+    """The per-loop Markdown table of ``summarize`` (with an order column when it has
+    several)."""
+    orders = len({s["order"] for s in summary}) > 1
     lines = [
-        "| controller | trajectory | samples | diverged | failure rate | M_e median [deg] "
-        "| M_e p95 [deg] | M_e max [deg] | mu_e median [deg] | max abs u median [V] |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        f"| controller | trajectory {'| order ' if orders else ''}| samples | diverged "
+        "| failure rate | M_e median [deg] | M_e p95 [deg] | M_e max [deg] | mu_e median [deg] "
+        "| max abs u median [V] |",
+        f"| --- | --- {'| --- ' if orders else ''}| ---: | ---: | ---: | ---: | ---: | ---: "
+        "| ---: | ---: |",
     ]
     for s in summary:
         lines.append(
-            f"| {_label(s['loop'])} | {s['scenario']} | {s['samples']} | {s['diverged']} "
+            f"| {_label(s['loop'])} | {_trajectory(s, orders)} | {s['samples']} | {s['diverged']} "
             f"| {100 * s['failure_rate']:.1f} % | {_g(s['M_e_median_deg'])} "
             f"| {_g(s['M_e_p95_deg'])} | {_g(s['M_e_max_deg'])} | {_g(s['mu_e_median_deg'])} "
             f"| {_g(s['max_abs_u_median'])} |"
@@ -181,16 +206,18 @@ def worst_table(
     from the nominal, in %)."""
     drawn = [d.name for d in spec.parameters if d.kind != "constant"]
     head = " | ".join(f"{name}" for name in drawn)
+    orders = len(spec.orders) > 1
     lines = [
-        f"| controller | trajectory | sample | status | M_e [deg] | {head} |",
-        "| --- | --- | ---: | --- | ---: |" + " ---: |" * len(drawn),
+        f"| controller | trajectory {'| order ' if orders else ''}| sample | status | M_e [deg] "
+        f"| {head} |",
+        f"| --- | --- {'| --- ' if orders else ''}| ---: | --- | ---: |" + " ---: |" * len(drawn),
     ]
     for s in summary:
         row = next(
             r
             for r in rows
-            if (r["loop"], r["scenario"], r["sample"])
-            == (s["loop"], s["scenario"], s["worst_sample"])
+            if (r["loop"], r["scenario"], r["order"], r["sample"])
+            == (s["loop"], s["scenario"], s["order"], s["worst_sample"])
         )
         nom = nominal.get(f"{s['loop']}_{s['scenario']}", {})
         cells = []
@@ -200,7 +227,8 @@ def worst_table(
                 f"{row[name]:.4g} ({dev:+.1f} %)" if math.isfinite(dev) else _g(row[name], 4)
             )
         lines.append(
-            f"| {_label(s['loop'])} | {s['scenario']} | {s['worst_sample']} | {row['status']} "
+            f"| {_label(s['loop'])} | {_trajectory(s, orders)} | {s['worst_sample']} "
+            f"| {row['status']} "
             f"| {_g(row['M_e_deg'])} | " + " | ".join(cells) + " |"
         )
     return "\n".join(lines)
@@ -226,8 +254,19 @@ def _loads(out: Path) -> str:
     return shown + (f", 1-min load average at the end {max(loads):g}" if loads else "")
 
 
+def _grid_text(spec: SweepSpec) -> str:
+    blocks = "; ".join(
+        f"{b.label}: "
+        + " x ".join(f"{a.name} {', '.join(f'{v:g}' for v in a.levels)}" for a in b.axes)
+        for b in spec.grid
+    )
+    fixed = ", ".join(f"{d.name} {d.describe()}" for d in spec.parameters)
+    return f"grid of {spec.samples} distinct plants ({blocks}){'; ' + fixed if fixed else ''}"
+
+
 def write_report(spec: SweepSpec, out: Path) -> list[Path]:
-    """Write ``summary.csv``, ``max_error.png`` and ``report.md`` of the sweep in ``out``."""
+    """Write ``summary.csv``, the figures (``max_error.png``, or a grid's ``grid.csv`` and
+    block figures) and ``report.md`` of the sweep in ``out``."""
     out = Path(out)
     rows = sorted_rows(read_table(out / TABLE), spec)
     if not rows:
@@ -239,28 +278,39 @@ def write_report(spec: SweepSpec, out: Path) -> list[Path]:
     writer.writerows(summary)
     with atomic_path(out / "summary.csv") as tmp:
         tmp.write_text(buf.getvalue(), encoding="utf-8")
-    png = plot_max_error(rows, spec, out / "max_error.png")
-    nominal = {}
-    for loop, scen in {(r["loop"], r["scenario"]) for r in rows}:
-        frozen = out / "packages" / f"{loop}_{scen}.ssp"
-        if frozen.is_file():
-            nominal[f"{loop}_{scen}"] = nominal_plant(frozen, scen)
-    total = spec.samples * len(spec.loops) * len(spec.scenarios)
+    total = spec.samples * len(spec.loops) * len(spec.scenarios) * len(spec.orders)
     wall, engines = _wall_time(out)
     cpu_s = sum(r["cpu_s"] for r in rows)
     loads = _loads(out)
-    dists = ", ".join(f"{d.name} {d.describe()}" for d in spec.parameters)
-    text = "\n".join(
-        [
-            f"# Sweep `{spec.name}`",
-            "",
-            f"Spec: `{spec.source or spec.name}`; seed {spec.seed}; {len(rows)} of {total} "
-            f"samples done; {dists}; diverged: FMU error or M_e > {spec.diverged_deg:g} deg. "
-            "Errors are of the true position, plant.theta_true - ctrl.theta_ref.",
-            "",
-            f"Wall time {wall:.0f} s ({', '.join(engines) or 'unknown engine'}{loads}); the "
-            f"runs took {cpu_s:.0f} s of CPU, {cpu_s / len(rows):.2f} s per run.",
-            "",
+    orders = " and ".join(spec.orders)
+    horizon = f"{spec.stop:g} s" if spec.stop is not None else "the SSD's horizon"
+    head = [
+        f"# Sweep `{spec.name}`",
+        "",
+        f"Spec: `{spec.source or spec.name}`; seed {spec.seed}; {len(rows)} of {total} "
+        f"runs done ({horizon}, order {orders}); ",
+        "",
+        f"Wall time {wall:.0f} s ({', '.join(engines) or 'unknown engine'}{loads}); the "
+        f"runs took {cpu_s:.0f} s of CPU, {cpu_s / len(rows):.2f} s per run.",
+        "",
+    ]
+    diverged = f"diverged: FMU error or M_e > {spec.diverged_deg:g} deg"
+    errors = "Errors are of the true position, plant.theta_true - ctrl.theta_ref."
+    if spec.grid:
+        head[2] += f"{_grid_text(spec)}; {diverged}. {errors}"
+        paths = [out / "summary.csv", *sweep_grid_report.write_grid_report(rows, spec, out)]
+        body = [sweep_grid_report.markdown(rows, spec)]
+    else:
+        dists = ", ".join(f"{d.name} {d.describe()}" for d in spec.parameters)
+        head[2] += f"{dists}; {diverged}. {errors}"
+        png = plot_max_error(rows, spec, out / "max_error.png")
+        paths = [out / "summary.csv", png]
+        nominal = {}
+        for loop, scen in {(r["loop"], r["scenario"]) for r in rows}:
+            frozen = out / "packages" / f"{loop}_{scen}.ssp"
+            if frozen.is_file():
+                nominal[f"{loop}_{scen}"] = nominal_plant(frozen, scen)
+        body = [
             "## Per controller and trajectory",
             "",
             results_table(summary),
@@ -272,10 +322,43 @@ def write_report(spec: SweepSpec, out: Path) -> list[Path]:
             worst_table(rows, summary, spec, nominal),
             "",
         ]
-    )
     with atomic_path(out / "report.md") as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return [out / "summary.csv", png, out / "report.md"]
+        tmp.write_text("\n".join(head + body), encoding="utf-8")
+    return [*paths, out / "report.md"]
+
+
+def publish(spec: SweepSpec, out: Path, docs: Path, command: str) -> list[Path]:
+    """Put the report of the sweep in ``out`` into ``docs/robustness.md``: its figures copied
+    to ``docs/figures/sweep_<name>_<figure>``, its text (headings two levels down, after the
+    ``command`` that regenerates it) between the markers ``<!-- sweep <name>: begin -->`` and
+    ``<!-- sweep <name>: end -->``, which are appended to the page when missing."""
+    out, docs = Path(out), Path(docs)
+    text = (out / "report.md").read_text(encoding="utf-8")
+    figures = docs / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    copied = []
+
+    def move(match: re.Match[str]) -> str:
+        name = match.group(2)
+        target = figures / f"sweep_{spec.name}_{name}"
+        with atomic_path(target) as tmp:
+            shutil.copyfile(out / name, tmp)
+        copied.append(target)
+        return f"![{match.group(1)}](figures/{target.name})"
+
+    text = re.sub(r"!\[([^\]]*)\]\(([^)/]+\.png)\)", move, text)
+    text = re.sub(r"^(#+) ", lambda m: "#" * (len(m.group(1)) + 2) + " ", text, flags=re.M)
+    begin, end = f"<!-- sweep {spec.name}: begin -->", f"<!-- sweep {spec.name}: end -->"
+    section = "\n".join([begin, f"Regenerated by `{command}`.", "", text.rstrip(), end])
+    page = docs / "robustness.md"
+    old = page.read_text(encoding="utf-8") if page.is_file() else "# Robustness sweeps\n"
+    if begin in old and end in old:
+        new = old[: old.index(begin)] + section + old[old.index(end) + len(end) :]
+    else:
+        new = old.rstrip() + "\n\n" + section + "\n"
+    with atomic_path(page) as tmp:
+        tmp.write_text(new, encoding="utf-8")
+    return [*copied, page]
 
 
 def sweep_and_report(
@@ -288,10 +371,12 @@ def sweep_and_report(
     restart: bool = False,
     progress: bool = True,
     report_only: bool = False,
+    docs: Path | None = None,
 ) -> int:
     """What ``ehss sweep`` does: run (or resume) the sweep of the spec at ``spec_path`` into
-    ``out`` (default ``results/sweeps/<name>``), then write its report and print the table.
-    Returns the exit status: 0, or 130 when interrupted (what was done is kept)."""
+    ``out`` (default ``results/sweeps/<name>``), then write its report and print its tables
+    (with ``docs``, also ``publish`` it there). Returns the exit status: 0, or 130 when
+    interrupted (what was done is kept)."""
     import sys
 
     from ehss.sweep import read_spec, run_sweep
@@ -318,7 +403,20 @@ def sweep_and_report(
             print("ehss sweep: interrupted; rerun the same command to resume", file=sys.stderr)
             status = 130
     paths = write_report(spec, out)
-    print(results_table(summarize(sorted_rows(read_table(out / TABLE), spec), spec)))
+    rows = sorted_rows(read_table(out / TABLE), spec)
+    print(
+        sweep_grid_report.markdown(rows, spec)
+        if spec.grid
+        else results_table(summarize(rows, spec))
+    )
+    if docs is not None:
+        flags = [
+            *([f"--out {out}"] if out != Path("results") / "sweeps" / spec.name else []),
+            *([f"--workers {workers}"] if workers else []),
+            *(["--restart"] if restart else []),
+        ]
+        command = " ".join(["ehss build && ehss sweep", str(spec_path), *flags, f"--docs {docs}"])
+        paths += publish(spec, out, Path(docs), command)
     for path in paths:
         print(path)
     return status

@@ -2,7 +2,8 @@
 
 A spec names the loops (controllers) and scenarios, whose packages are
 ``<loop>_<scenario>.ssp`` with the parameter set ``<scenario>`` (``ehss build``), the number of
-samples, a seed, and a distribution for any plant parameter of ``PLANT_PARAMETERS``::
+samples, a seed, and a distribution for any plant parameter of ``PLANT_PARAMETERS``, or (a grid
+study, ehss.sweep_grid) ``[[grid]]`` blocks of levels in place of ``samples`` and the random draws::
 
     loops = ["arc", "pid"]          # controllers of ssp/packages.toml
     scenarios = ["slow", "fast"]
@@ -10,7 +11,7 @@ samples, a seed, and a distribution for any plant parameter of ``PLANT_PARAMETER
     seed = 2024
     stop = 20.0                     # optional: horizon [s] (default: the SSD's)
     step = 0.001                    # optional: communication step [s] (default: the SSD's)
-    order = "gs"                    # optional: gs or jacobi
+    order = "gs"                    # optional: gs or jacobi, or a list: ["gs", "jacobi"]
     diverged_deg = 10.0             # optional: max |e1| above this counts as diverged
 
     [noise]                         # optional: measurement noise std. devs, seeded per sample
@@ -31,6 +32,10 @@ crc32("noise_seed")))``. So sample ``i`` is the same plant for every loop and sc
 comparisons), and adding a parameter to a spec does not change the draws of the others. A normal
 draw outside the parameter's domain is rejected and drawn again from the same stream; a uniform
 or constant distribution must lie inside the domain, or the spec is rejected.
+
+A grid spec has no ``samples`` (its samples are its distinct plants, ``SweepSpec.points``), its
+``seed`` is optional (default 0: it only seeds the noise), and its ``[parameters]`` may only be
+constants, applied at every point.
 """
 
 from __future__ import annotations
@@ -47,6 +52,8 @@ from typing import Any
 import numpy as np
 
 from ehss.master import ORDERS
+from ehss.sweep_grid import GridBlock, GridError, Point, grid_parameters, grid_points, parse_grid
+from ehss.sweep_grid import point_values as _point_values
 from fmu_support.params import Param
 from plant_fmu.parameters import PLANT_PARAMETERS
 
@@ -72,6 +79,7 @@ _TOP_KEYS = {
     "diverged_deg",
     "noise",
     "parameters",
+    "grid",
 }
 _DIST_KEYS = {
     "uniform": ({"relative"}, {"low", "high"}),
@@ -138,14 +146,21 @@ class SweepSpec:
     name: str = "sweep"
     stop: float | None = None
     step: float | None = None
-    order: str = "gs"
+    orders: tuple[str, ...] = ("gs",)
     diverged_deg: float = DEFAULT_DIVERGED_DEG
+    grid: tuple[GridBlock, ...] = ()
     source: str = field(default="", compare=False)
 
     @property
     def columns(self) -> tuple[str, ...]:
-        """The plant parameters of a sample's row, in spec order, then ``noise_seed``."""
-        return (*(d.name for d in self.parameters), *DERIVED)
+        """The plant parameters of a sample's row, in spec order (the grid's after the
+        ``[parameters]``), then ``noise_seed``."""
+        return (*(d.name for d in self.parameters), *grid_parameters(self.grid), *DERIVED)
+
+    @property
+    def points(self) -> tuple[Point, ...]:
+        """A grid study's distinct plants (sample ``i`` is point ``i``); empty for draws."""
+        return grid_points(self.grid)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data of the spec (for the sweep's ``spec.json`` and comparisons)."""
@@ -276,15 +291,25 @@ def parse_spec(
         raise SweepSpecError(
             f"{where}: unknown key '{unknown[0]}' (keys: {', '.join(sorted(_TOP_KEYS))})"
         )
-    for key in ("loops", "scenarios", "samples", "seed"):
+    gridded = "grid" in doc
+    for key in ("loops", "scenarios") + (() if gridded else ("samples", "seed")):
         if key not in doc:
             raise SweepSpecError(f"{where}: missing key '{key}'")
+    if gridded and "samples" in doc:
+        raise SweepSpecError(f"{where}: samples: a grid runs each of its plants once; drop it")
     kwargs: dict[str, Any] = {
         "loops": _names(doc, "loops", controllers, where),
         "scenarios": _names(doc, "scenarios", scenarios, where),
-        "samples": _whole(doc, "samples", where, 1),
-        "seed": _whole(doc, "seed", where, 0),
+        "seed": _whole(doc, "seed", where, 0) if "seed" in doc else 0,
     }
+    if gridded:
+        try:
+            kwargs["grid"] = parse_grid(doc["grid"], _PLANT)
+        except GridError as err:
+            raise SweepSpecError(f"{where}: {err}") from None
+        kwargs["samples"] = len(grid_points(kwargs["grid"]))
+    else:
+        kwargs["samples"] = _whole(doc, "samples", where, 1)
     if "name" in doc:
         if not isinstance(doc["name"], str) or not doc["name"].strip():
             raise SweepSpecError(f"{where}: name must be a non-empty string")
@@ -295,11 +320,13 @@ def parse_spec(
             if not kwargs[key] > 0:
                 raise SweepSpecError(f"{where}: {key} = {doc[key]!r} must be > 0")
     if "order" in doc:
-        if doc["order"] not in ORDERS:
-            raise SweepSpecError(
-                f"{where}: order {doc['order']!r} is not one of {', '.join(ORDERS)}"
-            )
-        kwargs["order"] = doc["order"]
+        orders = doc["order"] if isinstance(doc["order"], list) else [doc["order"]]
+        for order in orders or [None]:
+            if order not in ORDERS:
+                raise SweepSpecError(f"{where}: order {order!r} is not one of {', '.join(ORDERS)}")
+        if len(set(orders)) != len(orders):
+            raise SweepSpecError(f"{where}: order names one twice")
+        kwargs["orders"] = tuple(orders)
     params = doc.get("parameters", {})
     if not isinstance(params, dict):
         raise SweepSpecError(f"{where}: parameters must be a table of parameter = distribution")
@@ -316,6 +343,14 @@ def parse_spec(
         if NOISE[key] in params:
             raise SweepSpecError(f"{where}: noise.{key} and parameters.{NOISE[key]} both set it")
         dists.append(Distribution(NOISE[key], "constant", value=sigma))
+    for d in dists if gridded else ():
+        if d.kind != "constant":
+            raise SweepSpecError(
+                f"{where}: parameters.{d.name}: a grid spec takes constants only (put levels "
+                "in a [[grid]] block)"
+            )
+        if d.name in grid_parameters(kwargs["grid"]):
+            raise SweepSpecError(f"{where}: parameters.{d.name} is also set by the grid")
     return SweepSpec(parameters=tuple(dists), **kwargs)
 
 
@@ -347,6 +382,16 @@ def check_support(spec: SweepSpec, nominal: Mapping[str, float], where: str) -> 
                 raise SweepSpecError(
                     f"{at}: {what} {shown} leaves the domain {_domain(p)} {p.unit}"
                 )
+    names = grid_parameters(spec.grid)
+    for i, point in enumerate(spec.points):
+        for name, v in _point_values(point, names, nominal).items():
+            p = _PLANT[name]
+            if p.domain_error(v):
+                origin = f"{Path(spec.source).name}: " if spec.source else ""
+                raise SweepSpecError(
+                    f"{origin}grid point {i} ({where}): {name} = {v:g} leaves the domain "
+                    f"{_domain(p)} {p.unit}"
+                )
 
 
 def _stream(seed: int, index: int, name: str) -> np.random.Generator:
@@ -362,7 +407,8 @@ def noise_seed(seed: int, index: int) -> int:
 
 
 def draw(spec: SweepSpec, index: int, nominal: Mapping[str, float]) -> dict[str, float]:
-    """The plant parameters of sample ``index`` (spec order, then ``noise_seed``)."""
+    """The plant parameters of sample ``index`` (spec order, then ``noise_seed``): drawn, or
+    for a grid study the constants and the values of point ``index``."""
     values: dict[str, float] = {}
     for d in spec.parameters:
         a, b = d.resolve(nominal[d.name])
@@ -380,5 +426,8 @@ def draw(spec: SweepSpec, index: int, nominal: Mapping[str, float]) -> dict[str,
                 f"{_domain(_PLANT[d.name])}; narrow the distribution"
             )
         values[d.name] = v
+    if spec.grid:
+        names = grid_parameters(spec.grid)
+        values.update(_point_values(spec.points[index], names, nominal))
     values["noise_seed"] = noise_seed(spec.seed, index)
     return values
