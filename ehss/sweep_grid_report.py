@@ -117,19 +117,32 @@ def holds(
 
 
 def margin(
-    rows: Sequence[Mapping[str, Any]], spec: SweepSpec, block: int, loop: str, scen: str, order: str
+    rows: Sequence[Mapping[str, Any]],
+    spec: SweepSpec,
+    block: int,
+    loop: str,
+    cases: Sequence[tuple[str, str]],
 ) -> tuple[float, float] | None:
-    """(lowest, highest) level of a one-axis block over which ``holds`` without a gap around
-    the nominal level 1; None when the nominal run itself does not hold or was not run."""
+    """(lowest, highest) level of a one-axis block over which ``holds`` in every (scenario,
+    order) of ``cases``, without a gap around the nominal level 1; None when the nominal run
+    itself does not hold or was not run."""
     if len(spec.grid[block].axes) != 1:
         return None
     done = _index(rows)
     nominal_at = nominal_sample(spec)
     if nominal_at is None:
         return None
-    nominal = done.get((loop, scen, _reference(spec, order), nominal_at))
     points = sorted((c[0], s) for c, s in block_samples(spec.grid)[block])
-    ok = [holds(done.get((loop, scen, order, s)), nominal) for _, s in points]
+    ok = [
+        all(
+            holds(
+                done.get((loop, scen, order, s)),
+                done.get((loop, scen, _reference(spec, order), nominal_at)),
+            )
+            for scen, order in cases
+        )
+        for _, s in points
+    ]
     levels = [c for c, _ in points]
     if NOMINAL_LEVEL not in levels or not ok[levels.index(NOMINAL_LEVEL)]:
         return None
@@ -170,19 +183,21 @@ def level_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, block: int, 
 
 
 def margin_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> str:
-    """Markdown: for each one-axis block, controller and trajectory, the range of levels each
-    order holds (``margin``); ``none`` when the nominal run does not hold."""
-    cols = [(scen, order) for scen in spec.scenarios for order in spec.orders]
-    head = " | ".join(f"{scen}, {ORDER_LABELS.get(order, order)}" for scen, order in cols)
-    lines = [f"| block | controller | {head} |", "| --- | --- |" + " --- |" * len(cols)]
+    """Markdown: for each one-axis block and controller, the range of levels each trajectory
+    and order holds (``margin``), then the range all of them hold; ``none`` when the nominal
+    run does not hold."""
+    cases = [(scen, order) for scen in spec.scenarios for order in spec.orders]
+    cols: list[list[tuple[str, str]]] = [[c] for c in cases] + [cases]
+    head = " | ".join(f"{scen}, {ORDER_LABELS.get(order, order)}" for scen, order in cases)
+    lines = [f"| block | controller | {head} | all |", "| --- | --- |" + " --- |" * len(cols)]
     for i, b in enumerate(spec.grid):
         if len(b.axes) != 1:
             continue
         ends = (min(b.axes[0].levels), max(b.axes[0].levels))
         for loop in spec.loops:
             cells = []
-            for scen, order in cols:
-                m = margin(rows, spec, i, loop, scen, order)
+            for col in cols:
+                m = margin(rows, spec, i, loop, col)
                 if m is None:
                     cells.append("none")
                     continue

@@ -161,14 +161,16 @@ def test_margin_is_the_gapless_range_around_nominal_that_holds() -> None:
     rows = [_row(i, "gs", m, c) for i, (m, c) in enumerate(gs)]
     rows += [_row(i, "jacobi", m, c) for i, (m, c) in enumerate(jac)]
     # gs: 0.5 chatters, 2.0 exceeds 2 x 0.1; 2.5 holds again but lies past the gap
-    assert margin(rows, spec, 0, "pid", "slow", "gs") == (0.7, 1.5)
+    gs_case, jacobi_case = ("slow", "gs"), ("slow", "jacobi")
+    assert margin(rows, spec, 0, "pid", [gs_case]) == (0.7, 1.5)
     # Jacobi is measured against the Gauss-Seidel nominal M_e; 1.5 chatters
-    assert margin(rows, spec, 0, "pid", "slow", "jacobi") == (0.5, 1.0)
-    assert "| k_t | PID | 0.7 - 1.5 | <=0.5 - 1 |" in margin_table(rows, spec)
+    assert margin(rows, spec, 0, "pid", [jacobi_case]) == (0.5, 1.0)
+    assert margin(rows, spec, 0, "pid", [gs_case, jacobi_case]) == (0.7, 1.0)
+    assert "| k_t | PID | 0.7 - 1.5 | <=0.5 - 1 | 0.7 - 1 |" in margin_table(rows, spec)
     rows[2] = _row(2, "gs", 0.1, 0.05)  # the nominal run itself chatters: no margin
-    assert margin(rows, spec, 0, "pid", "slow", "gs") is None
+    assert margin(rows, spec, 0, "pid", [gs_case]) is None
     rows[2] = _row(2, "gs", math.nan, math.nan, "failed")
-    assert margin(rows, spec, 0, "pid", "slow", "jacobi") is None
+    assert margin(rows, spec, 0, "pid", [jacobi_case]) is None
 
 
 # -- end to end --------------------------------------------------------------------------------
