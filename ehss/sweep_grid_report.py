@@ -213,8 +213,10 @@ def plot_block(
 ) -> Path:
     """M_e (top) and the chattering index (bottom) against the block's first axis, one panel
     per trajectory and order, one line per controller (and per level of the other axes);
-    log scales, the chattering limit dashed, runs that did not end ``ok`` marked x."""
+    log scales (a factor axis too), the chattering limit dashed, runs that did not end ``ok``
+    marked x."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
@@ -250,6 +252,11 @@ def plot_block(
             for row in (0, 1):
                 ax = axes[row][j]
                 ax.set_yscale("log")
+                ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+                if not b.axes[0].absolute:  # factors: 1/2 and 2 equally far from nominal
+                    ax.set_xscale("log")
+                    ax.set_xticks(b.axes[0].levels, [f"{v:g}" for v in b.axes[0].levels])
+                    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
                 ax.axvline(NOMINAL_LEVEL, color="grey", lw=0.8, alpha=0.6)
                 ax.grid(True, which="both", alpha=0.3)
             axes[1][j].axhline(MARGIN_CHATTERING_V, color="red", ls="--", lw=0.8)
