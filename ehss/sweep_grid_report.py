@@ -182,10 +182,26 @@ def level_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, block: int, 
     return "\n".join(lines)
 
 
+def complete(
+    rows: Sequence[Mapping[str, Any]],
+    spec: SweepSpec,
+    block: int,
+    loop: str,
+    cases: Sequence[tuple[str, str]],
+) -> bool:
+    """Whether every run a margin of ``loop`` over ``cases`` needs is in ``rows`` (a partial
+    sweep has no margin yet where it has not run a level)."""
+    done = _index(rows)
+    nominal_at = nominal_sample(spec)
+    needed = [(loop, sc, od, s) for _, s in block_samples(spec.grid)[block] for sc, od in cases]
+    needed += [(loop, sc, _reference(spec, od), nominal_at) for sc, od in cases]
+    return nominal_at is not None and all(k in done for k in needed)
+
+
 def margin_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> str:
     """Markdown: for each one-axis block and controller, the range of levels each trajectory
     and order holds (``margin``), then the range all of them hold; ``none`` when the nominal
-    run does not hold."""
+    run does not hold, ``not run`` while a level it needs has not run."""
     cases = [(scen, order) for scen in spec.scenarios for order in spec.orders]
     cols: list[list[tuple[str, str]]] = [[c] for c in cases] + [cases]
     head = " | ".join(f"{scen}, {ORDER_LABELS.get(order, order)}" for scen, order in cases)
@@ -198,6 +214,9 @@ def margin_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> str:
             cells = []
             for col in cols:
                 m = margin(rows, spec, i, loop, col)
+                if not complete(rows, spec, i, loop, col):
+                    cells.append("not run")
+                    continue
                 if m is None:
                     cells.append("none")
                     continue
@@ -303,7 +322,7 @@ def markdown(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> str:
         f"The range of levels (around the nominal, without a gap) on which a controller stays "
         f"within {MARGIN_ERROR_RATIO:g}x {reference} with a chattering index <= "
         f"{MARGIN_CHATTERING_V:g} V; `none`: the nominal run itself does not; `<=`/`>=`: it "
-        "holds to the end of the grid.",
+        "holds to the end of the grid; `not run`: a level it needs has not run yet.",
         "",
         margin_table(rows, spec),
         "",

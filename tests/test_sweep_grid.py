@@ -167,6 +167,7 @@ def test_margin_is_the_gapless_range_around_nominal_that_holds() -> None:
     assert margin(rows, spec, 0, "pid", [jacobi_case]) == (0.5, 1.0)
     assert margin(rows, spec, 0, "pid", [gs_case, jacobi_case]) == (0.7, 1.0)
     assert "| k_t | PID | 0.7 - 1.5 | <=0.5 - 1 | 0.7 - 1 |" in margin_table(rows, spec)
+    assert "| k_t | PID | not run |" in margin_table(rows[1:], spec)  # level 0.5 missing
     rows[2] = _row(2, "gs", 0.1, 0.05)  # the nominal run itself chatters: no margin
     assert margin(rows, spec, 0, "pid", [gs_case]) is None
     rows[2] = _row(2, "gs", math.nan, math.nan, "failed")
