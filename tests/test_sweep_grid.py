@@ -16,6 +16,7 @@ from ehss.packages import build_packages, load_table
 from ehss.sweep import read_spec, read_table
 from ehss.sweep_grid import block_samples
 from ehss.sweep_grid_report import margin, margin_table
+from ehss.sweep_report import results_table, summarize
 from ehss.sweep_spec import SweepSpecError, check_support, draw, parse_spec
 from fmu_support.params import defaults
 from plant_fmu.model import EhssPlant
@@ -234,3 +235,19 @@ def test_the_margins_study_spec_reads() -> None:
     friction = [b for b in spec.grid if b.axes[0].name == "friction"]
     assert len(friction) == 1 and min(friction[0].axes[0].levels) == 0.7
     assert max(friction[0].axes[0].levels) == 1.3
+
+
+def test_several_orders_are_summarized_apart() -> None:
+    doc = {**BASE, "samples": 2, "seed": 1, "order": ["gs", "jacobi"]}
+    spec = parse_spec(doc, TABLE["controllers"], TABLE["scenarios"])
+    assert spec.orders == ("gs", "jacobi")
+    rows = [
+        {**_row(i, order, m, 0.01), "mu_e_deg": m, "sigma_e_deg": m, "diverged": False}
+        for i in range(2)
+        for order, m in (("gs", 0.1), ("jacobi", 3.0))
+    ]
+    summary = summarize(rows, spec)
+    assert [(s["order"], s["M_e_median_deg"]) for s in summary] == [("gs", 0.1), ("jacobi", 3.0)]
+    assert "| PID | slow | jacobi | 2 | 0 |" in results_table(summary)
+    with pytest.raises(SweepSpecError, match="order names one twice"):
+        parse_spec({**doc, "order": ["gs", "gs"]}, TABLE["controllers"], TABLE["scenarios"])
