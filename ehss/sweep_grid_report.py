@@ -19,9 +19,9 @@ from typing import Any
 
 from ehss.atomic import atomic_path
 from ehss.sweep_grid import NOMINAL_LEVEL, GridBlock, block_samples
+from ehss.sweep_report import LABELS
 from ehss.sweep_spec import SweepSpec
 
-LABELS = {"arc": "ARC", "rbf_smc": "RBF-SMC", "eso_bc": "ESO-BC", "pid": "PID"}
 ORDER_LABELS = {"gs": "Gauss-Seidel", "jacobi": "Jacobi"}
 # a margin: the levels on which a controller stays within MARGIN_ERROR_RATIO times its M_e on
 # the nominal plant (in REFERENCE_ORDER when the study runs it) with a chattering index

@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from ehss import sweep_grid_report
 from ehss.atomic import atomic_path
 from ehss.sweep import TABLE, nominal_plant, read_table, sorted_rows
 from ehss.sweep_spec import SweepSpec
@@ -267,6 +266,8 @@ def _grid_text(spec: SweepSpec) -> str:
 def write_report(spec: SweepSpec, out: Path) -> list[Path]:
     """Write ``summary.csv``, the figures (``max_error.png``, or a grid's ``grid.csv`` and
     block figures) and ``report.md`` of the sweep in ``out``."""
+    from ehss import sweep_grid_report
+
     out = Path(out)
     rows = sorted_rows(read_table(out / TABLE), spec)
     if not rows:
@@ -379,6 +380,7 @@ def sweep_and_report(
     interrupted (what was done is kept)."""
     import sys
 
+    from ehss import sweep_grid_report
     from ehss.sweep import read_spec, run_sweep
 
     spec = read_spec(Path(spec_path))
