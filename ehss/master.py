@@ -169,7 +169,9 @@ class _Instance:
         elif v.type in ("Integer", "Enumeration"):
             problem = fmi_integer_problem(value)
             if problem is not None:  # never wrapped modulo 2**32 by ctypes
-                raise SimulationError(f"{what}: {self.name}.{var} is {v.type}; {value!r} {problem}")
+                whole = isinstance(value, float) and value.is_integer()
+                shown = repr(int(value) if whole else value)
+                raise SimulationError(f"{what}: {self.name}.{var} is {v.type}; {shown} {problem}")
             self.fmu.setInteger(vr, [int(float(value)) if not isinstance(value, int) else value])
         elif v.type == "Boolean":
             self.fmu.setBoolean(vr, [bool(value)])

@@ -80,6 +80,15 @@ def test_an_ssv_integer_outside_the_fmi_range_is_refused(
     rejected(folder, "plant_nominal.ssv: k = '4294967297' is outside the FMI Integer range")
 
 
+def test_validate_refuses_an_integer_start_value_outside_the_fmi_range(
+    fmu_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plant = str(fmu_dir / "EhssPlant.fmu")
+    assert main(["validate", plant, "--start-values", "noise_seed", "4294967297"]) == 1
+    err = one_line_error(capsys)
+    assert "--start-values noise_seed 4294967297.0 is outside the FMI Integer range" in err
+
+
 def test_a_non_finite_integer_is_named_not_blamed_on_the_fmu(
     tiny_ssp: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
