@@ -300,6 +300,13 @@ def parse_spec(
             kwargs[key] = _number(doc, key, where)
             if not kwargs[key] > 0:
                 raise SweepSpecError(f"{where}: {key} = {doc[key]!r} must be > 0")
+    if "stop" in kwargs and "step" in kwargs:  # the master refuses a stop off its step grid
+        steps = kwargs["stop"] / kwargs["step"]
+        if abs(steps - round(steps)) > 1e-6:
+            raise SweepSpecError(
+                f"{where}: stop = {doc['stop']!r} is {steps:.6g} steps of {doc['step']!r}, "
+                "not a whole number"
+            )
     if "order" in doc:
         if doc["order"] not in ORDERS:
             raise SweepSpecError(

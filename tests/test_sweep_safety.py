@@ -68,6 +68,15 @@ def test_a_spec_name_with_a_path_in_it_is_refused(
     assert err.count("\n") == 1 and "name = " in err
 
 
+def test_a_spec_whose_stop_is_off_its_step_grid_is_refused(tmp_path: Path) -> None:
+    path = spec_file(tmp_path, stop=0.01)
+    path.write_text(path.read_text() + "step = 0.006\n")
+    with pytest.raises(ValueError, match="stop = 0.01 is 1.66667 steps of 0.006, not a whole"):
+        read_spec(path)
+    path.write_text(path.read_text().replace("stop = 0.01", "stop = 0.012"))
+    assert read_spec(path).stop == 0.012
+
+
 def test_a_sweep_into_a_users_folder_is_refused_and_removes_nothing(
     packages: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
