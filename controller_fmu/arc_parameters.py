@@ -10,12 +10,25 @@ import math
 from collections.abc import Mapping
 
 from controller_fmu.levant import LEVANT_LAMBDAS, levant_gains
-from fmu_support.params import Param, non_negative, positive
+from fmu_support.params import (
+    ANGLE,
+    BULK_MODULUS,
+    DISPLACEMENT,
+    FLOW_GAIN,
+    FREQUENCY,
+    INERTIA,
+    RATE_1_PER_S,
+    SUPPLY_PRESSURE,
+    VOLUME,
+    Param,
+    non_negative,
+    positive,
+)
 
 # Lipschitz constants of the plain differentiators (docs/deviations.md, "Differentiator gains"):
 # the sampling-error scale L T^2 of the estimated derivative at T = 1 ms is 1e-4 of the amplitude
 # of the disturbance (61) acting on it: theta'' (d1 = 1.5e3 rad/s2) and x3' (d2 = 1e6 rad/s3).
-# (28) is plain by default; the plain (27) is kept by the RBF-SMC and the previous defaults.
+# (28) is always plain; the plain (27) is the plain estimator's and the RBF-SMC's.
 L_THETA_PLAIN = 1.5e5  # [rad/s4], bound on |theta^(4)| for the plain (27)
 L_X3 = 1e8  # [rad/s5], bound on |x3^(3)| for (28)
 _XI = levant_gains(2, L_X3)
@@ -26,7 +39,7 @@ _XI = levant_gains(2, L_X3)
 # surface loop (15), so the observers stay slower than the loop they feed: kappa = 2.06 / k.
 K_SURFACE = 150.0
 KAPPA_TYPE2 = math.sqrt(2.0 + math.sqrt(5.0)) / K_SURFACE  # 13.7 ms
-# The d1 observer in the velocity form of (37) behind the plain (27) (the session-2 default):
+# The d1 observer in the velocity form of (37) behind the plain (27) (the plain estimator):
 # the type-2 observer with the printed first-order observer's high-frequency gain,
 # l1 = 2 / kappa1 = 1 / kappa_printed (kappa_printed = 5 ms); docs/deviations.md
 KAPPA_PRINTED = 0.005
@@ -40,20 +53,25 @@ KAPPA1_VELOCITY = 2.0 * KAPPA_PRINTED  # 10 ms
 D1_BOUND = 1.5e3  # [rad/s2], amplitude of d1 in (61) (Assumption 3)
 L_THETA = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as printed
 _ZETA = levant_gains(3, L_THETA)
-# diff_known_input = 2 (an option): (28) with f2_hat + g2_hat u + G1_hat as its known input,
-# L by the same rule from d2's bound and kappa2
-D2_BOUND = 1e6  # [rad/s3], amplitude of d2 in (61)
-L_X3_KNOWN = D2_BOUND / KAPPA_TYPE2**2  # 5.3e9 rad/s5, kappa2 = 13.7 ms
-X3_KNOWN_INPUT: dict[str, float] = {"diff_known_input": 2} | {
-    f"xi{i + 1}": g for i, g in enumerate(levant_gains(2, L_X3_KNOWN))
-}
 
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
     positive(
-        "lam", "lambda", "1/s", 1000.0, "sliding-surface gain lambda, s = e2 + lambda e1 (14)"
+        "lam",
+        "lambda",
+        "1/s",
+        1000.0,
+        "sliding-surface gain lambda, s = e2 + lambda e1 (14)",
+        **RATE_1_PER_S,
     ),
-    positive("k", "k", "1/s", K_SURFACE, "auxiliary-surface gain k, sigma = s' + k s (15)"),
+    positive(
+        "k",
+        "k",
+        "1/s",
+        K_SURFACE,
+        "auxiliary-surface gain k, sigma = s' + k s (15)",
+        **RATE_1_PER_S,
+    ),
     non_negative("eta1", "eta_1", "rad/s3", 1000.0, "switching gain eta_1 on sgn(sigma), (43)"),
     non_negative("eta2", "eta_2", "1/s", 250.0, "proportional reaching gain eta_2 on sigma, (43)"),
     non_negative(
@@ -87,12 +105,12 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "-",
         "1",
         1,
-        "known inputs of the differentiators (Levant's differentiator with a known input): 1 = "
-        "(27) takes x3 + f1_hat as the known part of theta'', so its acceleration state "
-        "estimates the d1 residual of (37); 2 = also (28) takes f2_hat + g2_hat u + G1_hat as "
-        "the known part of x3'; 0 = (27), (28) as printed, on theta and x3 alone",
+        "known input of the differentiator (27) (Levant's differentiator with a known input): "
+        "1 = (27) takes x3 + f1_hat as the known part of theta'', so its acceleration state "
+        "estimates the d1 residual of (37); 0 = (27) as printed, on theta alone (the plain "
+        "estimator)",
         lower=0,
-        upper=2,
+        upper=1,
         integer=True,
     ),
     Param(
@@ -129,74 +147,6 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         lower=0,
         upper=1,
         integer=True,
-    ),
-    Param(
-        "dob2_rate",
-        "-",
-        "1",
-        0,
-        "x3_bar' in the d2 observer (37): 0 = the rate estimate v2 of (28); 1 = the "
-        "derivative of the x3 estimate v1 over the sampling interval",
-        lower=0,
-        upper=1,
-        integer=True,
-    ),
-    Param(
-        "f1_layout",
-        "-",
-        "1",
-        0,
-        "f1 network input: 0 = x = [x1, x2_bar, x3] on the Halton layout; 1 = x2_bar alone on "
-        "a graded 1-D layout dense near zero velocity (f1 of (12) depends on x2 only)",
-        lower=0,
-        upper=1,
-        integer=True,
-    ),
-    Param(
-        "f1_desired",
-        "-",
-        "1",
-        0,
-        "1: the f1 network on the desired velocity x1d' (graded 1-D layout), learning the part "
-        "of d1_hat that repeats with x1d', W' = gamma_f1d h d1_hat - Gamma_f1d W; its rate "
-        "x1d'' W^T h' enters (43) beside the f1' network (0: the f1 network of (36)); 2: the "
-        "f1 network of (36) plus a desired-compensation Coulomb term theta_c tanh(x1d'/f1_c_min), "
-        "theta_c' = gamma_f1d tanh(x1d'/f1_c_min) d1_hat",
-        lower=0,
-        upper=2,
-        integer=True,
-    ),
-    non_negative(
-        "gamma_f1d",
-        "-",
-        "1/s",
-        5.0,
-        "learning rate of the desired-velocity f1 network (f1_desired = 1) or of theta_c (2)",
-    ),
-    Param(
-        "f1_coulomb0",
-        "theta_c0",
-        "rad/s2",
-        0.0,
-        "f1_desired = 2: initial value of the Coulomb term theta_c (friction opposes motion, so "
-        "a friction level F [N.m] is -F/J)",
-        lower=-1e5,
-        upper=1e5,
-    ),
-    non_negative("Gamma_f1d", "-", "1/s", 1e-7, "leakage of the desired-velocity f1 network"),
-    positive(
-        "f1_c_min",
-        "-",
-        "rad/s",
-        0.005,
-        "innermost centre spacing of the graded f1 layout (half the Stribeck velocity scale)",
-    ),
-    non_negative(
-        "W_f1_max_fraction",
-        "-",
-        "1",
-        0.0,
-        "projection bound of each f1 weight as a fraction of D_m P_s / J (0: no projection)",
     ),
     non_negative("gamma_f1", "gamma_f1", "-", 0.15, "learning rate of the f1 network, (36)"),
     non_negative("gamma_df1", "gamma_df1", "-", 0.2, "learning rate of the f1' network, (36)"),
@@ -250,30 +200,6 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         upper=2,
         integer=True,
     ),
-    non_negative(
-        "dob_rate_bound1",
-        "delta_1",
-        "rad/s3",
-        0.0,
-        "type-2 d1 observer: its rate state q is projected onto |q| <= delta_1, the bound of "
-        "Assumption 3 on |d1'| (0: no projection)",
-    ),
-    non_negative(
-        "dob_rate_bound2",
-        "delta_2",
-        "rad/s4",
-        0.0,
-        "type-2 d2 observer: its rate state q is projected onto |q| <= delta_2, the bound of "
-        "Assumption 3 on |d2'| (0: no projection)",
-    ),
-    non_negative(
-        "dob_stick_band",
-        "-",
-        "rad/s",
-        0.0,
-        "type-2 d1 observer: its rate state q is frozen while |x2_bar| is below this band (a "
-        "stuck load; 0: never frozen)",
-    ),
     Param(
         "use_dob",
         "-",
@@ -285,13 +211,48 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         integer=True,
     ),
     # known plant data (Section 2: D_m and J known) and the datasheet nominal of g2
-    positive("D_m", "D_m", "m3/rad", 5.8e-5, "radian displacement, x3 = D_m p_L / J (11)"),
-    positive("J", "J", "kg.m2", 0.2, "moment of inertia of the load (11)"),
+    positive(
+        "D_m",
+        "D_m",
+        "m3/rad",
+        5.8e-5,
+        "radian displacement, x3 = D_m p_L / J (11)",
+        **DISPLACEMENT,
+    ),
+    positive("J", "J", "kg.m2", 0.2, "moment of inertia of the load (11)", **INERTIA),
     positive("u_max", "u_max", "V", 10.0, "servo-valve input limit; the output is clipped to it"),
-    positive("P_s", "P_s", "Pa", 1e7, "supply pressure, for the nominal g2 and the x3 range"),
-    positive("beta_e_nom", "beta_e0", "Pa", 7e8, "nominal bulk modulus (Table 2), nominal g2"),
-    positive("k_t_nom", "k_t0", "m3/(s.V.Pa0.5)", 1e-8, "nominal flow gain (Table 2), nominal g2"),
-    positive("V_t_nom", "V_t0", "m3", 1e-4, "nominal control volume (Table 2), nominal g2"),
+    positive(
+        "P_s",
+        "P_s",
+        "Pa",
+        1e7,
+        "supply pressure, for the nominal g2 and the x3 range",
+        **SUPPLY_PRESSURE,
+    ),
+    positive(
+        "beta_e_nom",
+        "beta_e0",
+        "Pa",
+        7e8,
+        "nominal bulk modulus (Table 2), nominal g2",
+        **BULK_MODULUS,
+    ),
+    positive(
+        "k_t_nom",
+        "k_t0",
+        "m3/(s.V.Pa0.5)",
+        1e-8,
+        "nominal flow gain (Table 2), nominal g2",
+        **FLOW_GAIN,
+    ),
+    positive(
+        "V_t_nom",
+        "V_t0",
+        "m3",
+        1e-4,
+        "nominal control volume (Table 2), nominal g2",
+        **VOLUME,
+    ),
     positive("c_v", "c_v", "1/V", 10.0, "valve-flow smoothing tanh(c_v u) of (10)-(12)"),
     Param(
         "g2_floor",
@@ -304,8 +265,24 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         lower_open=True,
     ),
     # reference (65)/(66)
-    positive("ref_amplitude", "A", "rad", math.pi / 8, "reference amplitude, (65)-(66)"),
-    positive("ref_frequency", "w", "rad/s", math.pi / 2, "reference angular frequency, (65)-(66)"),
+    positive(
+        "ref_amplitude",
+        "A",
+        "rad",
+        math.pi / 8,
+        "reference amplitude, (65)-(66)",
+        upper=1e3,
+        bounds=ANGLE["bounds"],
+    ),
+    positive(
+        "ref_frequency",
+        "w",
+        "rad/s",
+        math.pi / 2,
+        "reference angular frequency, (65)-(66)",
+        upper=FREQUENCY["upper"],
+        bounds=FREQUENCY["bounds"],
+    ),
 )
 
 # The Section 5.1 item-1 values as printed (with the typo fixes of docs/deviations.md only)
@@ -328,12 +305,12 @@ PRINTED_ARC: dict[str, float] = {
     "Gamma_f1": 1e3,
 }
 
-# (27) without its known input, with its own Lipschitz constant (the session-2 differentiator)
+# (27) without its known input, with its own Lipschitz constant (the plain differentiator)
 PLAIN_DIFFERENTIATOR: dict[str, float] = {"diff_known_input": 0} | {
     f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, L_THETA_PLAIN))
 }
 
-# The session-2 default: the plain (27), the d1 line in the velocity form at kappa1 = 10 ms
+# The plain estimator: the plain (27), the d1 line in the velocity form at kappa1 = 10 ms
 # (scripts/arc_study.py --plain)
 PLAIN_VELOCITY_FORM: dict[str, float] = PLAIN_DIFFERENTIATOR | {"kappa1": KAPPA1_VELOCITY}
 
@@ -344,23 +321,6 @@ RBF_SMC: dict[str, float] = PLAIN_VELOCITY_FORM | {
     "use_dob": 0,
     "eta1": 1500.0,
     "sigma_from_model": 0,
-}
-
-# The first-order observers (37) as printed, with the rest of the final gains: the previous
-# default, kept for comparison (scripts/arc_study.py --first-order)
-FIRST_ORDER_DOB: dict[str, float] = PLAIN_DIFFERENTIATOR | {
-    "dob1_rate": 0,
-    "dob1_order": 1,
-    "dob2_order": 1,
-    "kappa1": 0.005,
-    "kappa2": 0.005,
-}
-
-# The type-2 observers with the acceleration estimate z2 of (27) in the d1 residual and
-# kappa1 = kappa2 = 13.7 ms: the previous default (scripts/arc_study.py --acceleration-form)
-ACCELERATION_FORM_DOB: dict[str, float] = PLAIN_DIFFERENTIATOR | {
-    "dob1_rate": 0,
-    "kappa1": KAPPA_TYPE2,
 }
 
 

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from ehss.fmi_values import fmi_integer_problem
+
 TUBE_BAND = 0.1  # --tube: band half-width, fraction of the reference signal's range
 TUBE_MAX_OUTSIDE = 0.1  # --tube: fraction of samples allowed outside the band
 FALLBACK_BAND = 1e-3  # default atol without a _tol.csv, fraction of the variable's peak |ref|
@@ -312,6 +314,19 @@ def simulate(
         raise ValidationError(f"{fmu.name}: simulation failed: {err}") from None
 
 
+def _check_integers(fmu: Path, start_values: Mapping[str, Any]) -> None:
+    """Refuse a start value of an Integer variable that fmi2Integer cannot hold (fmpy would
+    wrap it modulo 2**32)."""
+    from fmpy import read_model_description
+
+    types = {v.name: v.type for v in read_model_description(str(fmu)).modelVariables}
+    for name, value in start_values.items():
+        if types.get(name) in ("Integer", "Enumeration"):
+            problem = fmi_integer_problem(value)
+            if problem is not None:
+                raise ValidationError(f"--start-values {name} {value!r} {problem}")
+
+
 def reference_files(
     fmu: Path, folder: Path, inputs: Path | None = None, reference: Path | None = None
 ) -> dict[str, Path]:
@@ -378,6 +393,7 @@ def validate_fmu(
     tolerance = tolerance or Tolerance()
     with tempfile.TemporaryDirectory(prefix="ehss_validate_") as tmp:
         files = reference_files(fmu, Path(tmp), inputs, reference)
+        _check_integers(fmu, start_values or {})
         ref = read_csv(files["_ref.csv"])
         opts = read_opt(files["_ref.opt"])
         shipped = read_tolerances(files["_tol.csv"]) if "_tol.csv" in files else {}
