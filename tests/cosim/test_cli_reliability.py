@@ -84,7 +84,8 @@ def test_validate_refuses_an_integer_start_value_outside_the_fmi_range(
     fmu_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     plant = str(fmu_dir / "EhssPlant.fmu")
-    assert main(["validate", plant, "--start-values", "noise_seed", "4294967297"]) == 1
+    # bad input: exit 2 (docs/hosts.md, validation)
+    assert main(["validate", plant, "--start-values", "noise_seed", "4294967297"]) == 2
     err = one_line_error(capsys)
     assert "--start-values noise_seed 4294967297.0 is outside the FMI Integer range" in err
 
