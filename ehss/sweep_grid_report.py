@@ -21,6 +21,8 @@ from ehss.atomic import atomic_path
 from ehss.sweep_grid import NOMINAL_LEVEL, GridBlock, block_samples
 from ehss.sweep_report import LABELS
 from ehss.sweep_spec import SweepSpec
+from fmu_support.params import defaults
+from plant_fmu.parameters import PLANT_PARAMETERS
 
 ORDER_LABELS = {"gs": "Gauss-Seidel", "jacobi": "Jacobi"}
 # a margin: the levels on which a controller stays within MARGIN_ERROR_RATIO times its M_e on
@@ -29,6 +31,7 @@ ORDER_LABELS = {"gs": "Gauss-Seidel", "jacobi": "Jacobi"}
 MARGIN_ERROR_RATIO = 2.0
 MARGIN_CHATTERING_V = 0.02
 REFERENCE_ORDER = "gs"
+U_MAX = defaults(PLANT_PARAMETERS)["u_max"]  # a run whose max |u| reaches it saturated the valve
 GRID_COLUMNS = (
     "block",
     "levels",
@@ -161,8 +164,19 @@ def _g(value: float, digits: int = 3) -> str:
 def _cell(row: Mapping[str, Any] | None) -> str:
     if row is None:
         return ""
-    mark = "" if row["status"] == "ok" else f" ({row['status']})"
+    marks = [] if row["status"] == "ok" else [row["status"]]
+    if row["max_abs_u"] >= row.get("u_max", U_MAX):
+        marks.append("sat")
+    mark = f" ({', '.join(marks)})" if marks else ""
     return f"{_g(row['M_e_deg'])} / {_g(row['chattering_v'], 2)}{mark}"
+
+
+def has_run(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, block: int) -> bool:
+    """Whether the block has a curve to show: runs of two of its plants (or of its only one),
+    not just of the nominal plant it shares with another block."""
+    samples = {s for _, s in block_samples(spec.grid)[block]}
+    ran = {r["sample"] for r in rows} & samples
+    return len(ran) >= min(2, len(samples))
 
 
 def level_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, block: int, scen: str) -> str:
@@ -222,7 +236,7 @@ def margin_table(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> str:
                     continue
                 lo = f"<={m[0]:g}" if m[0] == ends[0] else f"{m[0]:g}"
                 hi = f">={m[1]:g}" if m[1] == ends[1] else f"{m[1]:g}"
-                cells.append(f"{lo} - {hi}")
+                cells.append(f"{lo} only" if m[0] == m[1] else f"{lo} - {hi}")
             lines.append(f"| {b.label} | {_label(loop)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -303,6 +317,9 @@ def markdown(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> str:
     the margins."""
     parts = []
     for i, b in enumerate(spec.grid):
+        if not has_run(rows, spec, i):
+            parts += [f"## {b.label}", "", "Not run yet.", ""]
+            continue
         parts += [f"## {b.label}", "", f"![{b.label}]({figure_name(spec, i)})", ""]
         for scen in spec.scenarios:
             parts += [
@@ -311,6 +328,7 @@ def markdown(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> str:
                 level_table(rows, spec, i, scen),
                 "",
             ]
+        parts += ["(sat): max |u| reached the valve limit u_max.", ""]
     reference = (
         f"its M_e on the nominal plant in {ORDER_LABELS[REFERENCE_ORDER]} order"
         if REFERENCE_ORDER in spec.orders
@@ -340,5 +358,6 @@ def write_grid_report(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, out: P
         tmp.write_text(buf.getvalue(), encoding="utf-8")
     paths = [out / "grid.csv"]
     for i in range(len(spec.grid)):
-        paths.append(plot_block(rows, spec, i, out / figure_name(spec, i)))
+        if has_run(rows, spec, i):
+            paths.append(plot_block(rows, spec, i, out / figure_name(spec, i)))
     return paths

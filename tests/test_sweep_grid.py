@@ -15,7 +15,7 @@ from ehss.cli import main
 from ehss.packages import build_packages, load_table
 from ehss.sweep import read_spec, read_table
 from ehss.sweep_grid import block_samples
-from ehss.sweep_grid_report import margin, margin_table
+from ehss.sweep_grid_report import has_run, level_table, margin, margin_table
 from ehss.sweep_report import results_table, summarize
 from ehss.sweep_spec import SweepSpecError, check_support, draw, parse_spec
 from fmu_support.params import defaults
@@ -169,6 +169,9 @@ def test_margin_is_the_gapless_range_around_nominal_that_holds() -> None:
     assert margin(rows, spec, 0, "pid", [gs_case, jacobi_case]) == (0.7, 1.0)
     assert "| k_t | PID | 0.7 - 1.5 | <=0.5 - 1 | 0.7 - 1 |" in margin_table(rows, spec)
     assert "| k_t | PID | not run |" in margin_table(rows[1:], spec)  # level 0.5 missing
+    rows[0]["max_abs_u"] = 10.0  # the valve limit u_max
+    assert "| 0.5 | 0.5 / 0.11 (sat) | 0.1 / 0.01 |" in level_table(rows, spec, 0, "slow")
+    assert has_run(rows, spec, 0) and not has_run([rows[2]], spec, 0)  # the nominal alone
     rows[2] = _row(2, "gs", 0.1, 0.05)  # the nominal run itself chatters: no margin
     assert margin(rows, spec, 0, "pid", [gs_case]) is None
     rows[2] = _row(2, "gs", math.nan, math.nan, "failed")
