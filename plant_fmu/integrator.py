@@ -37,10 +37,11 @@ MAX_SWITCHES_PER_CALL = 1000
 ROOT_TIME_TOL = 1e-13  # [s] switching times are located to this
 MIN_STEP = 1e-14  # [s] a step rejected below this length ends the call (step size underflow)
 # Work limit of one call: trial steps allowed over [t0, t1], TRIALS_BASE + TRIALS_PER_SECOND
-# (t1 - t0), about 30,000 (a quarter of a second) over a 1 ms step. Nominal runs take 1 to 40
-# trials per 1 ms step; a model at the stiffness limit of plant_fmu/stiffness.py about 1,500.
-TRIALS_BASE = 20_000
-TRIALS_PER_SECOND = 1e7
+# (t1 - t0), 15,000 over a 1 ms step (about a second of computing). Table 1 takes 1.4 trial
+# steps per 1 ms step on average, 19 at worst; a model at the stiffness limit of
+# plant_fmu/stiffness.py about 3,000 (scripts/plant_cost.py --stiffness).
+TRIALS_BASE = 10_000
+TRIALS_PER_SECOND = 5e6
 
 
 class SwitchedSystem(Protocol):
@@ -140,14 +141,15 @@ class DormandPrince:
         t = t0
         switches = 0
         h_next = h
-        trials_left = TRIALS_BASE + int(TRIALS_PER_SECOND * (t1 - t0))
+        budget = TRIALS_BASE + round(TRIALS_PER_SECOND * (t1 - t0))
+        trials_left = budget
         while t1 - t > ROOT_TIME_TOL:
             h = min(h_next, t1 - t)
             trials_left -= 1
             if trials_left < 0:
                 raise FloatingPointError(
                     f"plant integrator: gave up at t = {t!r} s after "
-                    f"{TRIALS_BASE + int(TRIALS_PER_SECOND * (t1 - t0))} internal steps in one "
+                    f"{budget} internal steps in one "
                     f"call (the last {h!r} s long): the model is too stiff for its explicit "
                     "integrator"
                 )

@@ -3,9 +3,9 @@
 The plant integrates with an explicit Dormand-Prince 5(4) pair (plant_fmu/integrator.py), whose
 step is bounded by its stability region (about |lambda h| < 3.3 on the negative real axis)
 whatever the tolerance: a rate lambda [1/s] in the right-hand side costs on the order of
-lambda / 7 trial steps per simulated second (measured: J = 1e-5 kg.m2, B / J = 9e6 1/s, takes
-1,320 trial steps per 1 ms step on average). The rates of eqs. (1)-(10), each from the Jacobian
-of the right-hand side at rest (omega = 0, p_L = 0):
+lambda / 3.3 trial steps per simulated second (measured: J = 1e-5 kg.m2, B / J = 9e6 1/s,
+takes 2,690 trial steps per 1 ms step on average, scripts/plant_cost.py --stiffness). The rates
+of eqs. (1)-(10), each from the Jacobian of the right-hand side at rest (omega = 0, p_L = 0):
 
     viscous friction       B / J                                           eq. (3)
     smoothed friction      c_f (tau_c0 + tau_s0) / J, the slope of eq. (4) at omega = 0
@@ -14,8 +14,8 @@ of the right-hand side at rest (omega = 0, p_L = 0):
                                                                           eqs. (6)-(10)
 
 A parameter set whose largest rate exceeds MAX_RATE is refused at initialization: at that rate a
-1 ms communication step takes about 1,500 trial steps (a fifth of a second of computing), and
-ten times the rate reaches the integrator's work limit per call (plant_fmu/integrator.py).
+1 ms communication step takes about 3,000 trial steps (a fifth of a second of computing), and
+five times the rate reaches the integrator's work limit per call (plant_fmu/integrator.py).
 Table 1's values give 637 1/s (the hydraulic resonance); the reproduction's c_f = 100 s/rad
 gives 3.8e4 1/s.
 The Stribeck slope tau_s0 / (omega_s J) is left out: it acts only within omega_s of rest, where

@@ -1,8 +1,11 @@
 """Cost and accuracy of the plant FMU's integrator (issue 2): microseconds per 1 ms doStep under
 fmpy (median and p99 of a 10 s run with u = 2 sin(2 pi t) V, disturbances on), and the max
-|theta| error of the default tolerance against rel_tol = 1e-12 over 2 s.
+|theta| error of the default tolerance against rel_tol = 1e-12 over 2 s. With --stiffness: the
+integrator's trial steps per 1 ms step (mean and worst of 300 steps, 20 beyond the limit,
+u = 5 sin(2 pi t) V) for parameter sets towards the stiffness limit of plant_fmu/stiffness.py,
+and their largest rate.
 
-    .venv/bin/python scripts/plant_cost.py [--fmu fmus/EhssPlant.fmu]
+    .venv/bin/python scripts/plant_cost.py [--fmu fmus/EhssPlant.fmu] [--stiffness]
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ import numpy as np
 
 from ehss.fmu_instance import instance
 from fmu_support.timegrid import snapped_interval
+from plant_fmu.integrator import DormandPrince
 from plant_fmu.model import EhssPlant
+from plant_fmu.stiffness import MAX_RATE, rates
 
 H = 1e-3
 
@@ -51,10 +56,63 @@ def core_error(c_f: float, seconds: float = 2.0) -> float:
     return float(np.max(np.abs(run() - run(rel_tol=1e-12))))
 
 
+STIFF_CASES: tuple[dict[str, float], ...] = (
+    {},
+    {"rel_tol": 1e-14},
+    {"J": 1e-5},
+    {"c_f": 3e4},
+    {"J": 1e-6},
+    {"c_f": 3e5},
+    {"c_f": 1e6},
+)
+
+
+def trial_steps(steps: int = 300, **params: float) -> str:
+    """Mean and worst trial steps per 1 ms step of the plant core, or where it gave up."""
+    plant = EhssPlant.__new__(EhssPlant)  # skip the stiffness refusal: measure what it refuses
+    plant.params = {**EhssPlant().params, **params}
+    plant._coefficients()
+    rtol = plant.params["rel_tol"]
+    solver = DormandPrince(rtol, (rtol, rtol, rtol * plant.params["P_s"]))
+    count = [0]
+    trial = solver.trial
+
+    def counted(*args: object) -> object:
+        count[0] += 1
+        return trial(*args)
+
+    solver.trial = counted  # type: ignore[method-assign]
+    plant._solver = solver
+    plant.reset()
+    per_step = []
+    for k in range(steps):
+        before = count[0]
+        try:
+            plant.step(k * H, H, 5.0 * math.sin(2.0 * math.pi * k * H))
+        except FloatingPointError:
+            return f"gave up in step {k}"
+        per_step.append(count[0] - before)
+    return f"{np.mean(per_step):.1f} / {max(per_step)}"
+
+
+def stiffness_table() -> None:
+    print("| parameters | largest rate [1/s] | trial steps per 1 ms step (mean / worst) |")
+    print("| --- | --- | --- |")
+    for params in STIFF_CASES:
+        rate = max(rates({**EhssPlant().params, **params}).values())
+        label = ", ".join(f"{k} = {v:g}" for k, v in params.items()) or "Table 1"
+        steps = 300 if rate <= MAX_RATE else 20  # beyond the limit a step can take seconds
+        print(f"| {label} | {rate:.3g} | {trial_steps(steps, **params)} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fmu", default="fmus/EhssPlant.fmu")
+    parser.add_argument("--stiffness", action="store_true", help="trial steps near the limit")
     args = parser.parse_args()
+    if args.stiffness:
+        stiffness_table()
+        return
     print("| c_f [s/rad] | doStep median [us] | doStep p99 [us] | max error vs 1e-12 [rad] |")
     print("| --- | --- | --- | --- |")
     for c_f in (0.0, 100.0):
