@@ -79,7 +79,8 @@ def test_a_parameter_far_outside_physics_is_refused_by_name(
     with instance(fmu_dir / f"{slave.MODEL_IDENTIFIER}.fmu") as fmu:
         error = run_until_error(fmu, slave, {name: value}, 100)
     assert error is not None and f"parameter {name} = " in error, error
-    assert "outside its domain" in error and "(" in error.split("domain", 1)[1], error  # a reason
+    param = next(p for p in slave.PARAMETERS if p.name == name)
+    assert "outside its domain" in error and param.bounds and param.bounds in error, error
 
 
 def test_a_non_finite_output_within_the_domains_is_an_error_naming_the_fmu_and_output(
