@@ -134,7 +134,8 @@ class OneStepAhead:
             if not hasattr(core, "predict_measurements"):
                 raise ValueError(
                     f"{type(core).__name__} has no model of its own to predict with "
-                    "(delay_compensation = 2 is for the ARC and the RBF-SMC; use 1)"
+                    "(delay_compensation = 2 and delay_predictor = 2 are for the ARC and the "
+                    "RBF-SMC; use 1)"
                 )
             core.enable_prediction()
         else:
@@ -144,15 +145,21 @@ class OneStepAhead:
 
     def step(self, t: float, theta: float, p_L: float, h: float) -> float:
         """The command for [t + h, t + 2h] from the samples at t."""
-        core = self.core
-        core.step(t, theta, p_L)
-        if self.arx is None:
-            theta_ahead, p_ahead = core.predict_measurements(h, self.u_held)
-        else:
-            theta_ahead, p_ahead = self.arx.predict(theta, p_L, self.u_held, self.u_before, h)
-        u = self._look_ahead_copy().step(t + h, theta_ahead, p_ahead)
+        self.core.step(t, theta, p_L)
+        u = self.command_ahead(t, theta, p_L, h, self.u_held, self.u_before)
         self.u_before, self.u_held = self.u_held, u
         return u
+
+    def command_ahead(
+        self, t: float, theta: float, p_L: float, h: float, u_held: float, u_before: float
+    ) -> float:
+        """After the core's step on the samples at t: the command for [t + h, t + 2h], with
+        ``u_held`` held over [t, t + h] and ``u_before`` over [t - h, t]."""
+        if self.arx is None:
+            theta_ahead, p_ahead = self.core.predict_measurements(h, u_held)
+        else:
+            theta_ahead, p_ahead = self.arx.predict(theta, p_L, u_held, u_before, h)
+        return self._look_ahead_copy().step(t + h, theta_ahead, p_ahead)
 
     def _look_ahead_copy(self) -> Any:
         """A copy of the core to step once and discard (the ARC's shares its constant parts)."""

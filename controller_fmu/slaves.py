@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.delay import OneStepAhead
+from controller_fmu.readback import ReadbackLoop
 from controller_fmu.eso_bc import ESO_BC_PARAMETERS, EsoBcController
 from controller_fmu.pid import PID_PARAMETERS, PidController
 from fmu_support.params import Param, with_defaults
@@ -23,6 +24,16 @@ RBF_SMC_PARAMETERS = with_defaults(ARC_PARAMETERS, RBF_SMC)
 MEASUREMENTS = (
     Signal("theta", "rad", "measured angular position of the load", min=-1e3, max=1e3),
     Signal("p_L", "Pa", "measured load pressure P_1 - P_2", min=-1e9, max=1e9),
+)
+# The plant's readback (plant.u_applied -> ctrl.u_applied): the loop delay and the command applied
+U_APPLIED = Signal(
+    "u_applied",
+    "V",
+    "the valve command the plant held over the last communication step, after its saturation "
+    "(its output u_applied): shows the loop delay (0 or 1 step) and the command really applied; "
+    "unconnected, delay_compensation decides",
+    min=-1e3,
+    max=1e3,
 )
 CONTROL = Signal("u", "V", "servo-valve command u(t), held by the plant over [t, t + h]")
 THETA_REF = Signal("theta_ref", "rad", "reference x1d(t), eqs. (65)-(66)")
@@ -42,14 +53,32 @@ DELAY_COMPENSATION = Param(
     "-",
     "1",
     0,
-    "compensate one communication step of loop delay (Jacobi hosts such as libcosim and ecos) "
-    "by running the law one step ahead on predicted measurements: 1 predicted by a one-step "
-    "model of the loop learned online (recursive least squares, any controller), 2 by the "
-    "controller's own model (ARC, RBF-SMC); 0: off (docs/hosts.md)",
+    "while the readback u_applied is unconnected (the loop delay unknown): compensate one "
+    "communication step of loop delay (Jacobi hosts such as libcosim and ecos) by running the "
+    "law one step ahead on predicted measurements: 1 predicted by a one-step model of the loop "
+    "learned online (recursive least squares, any controller), 2 by the controller's own model "
+    "(ARC, RBF-SMC); 0: off (docs/hosts.md)",
     lower=0,
     upper=2,
     integer=True,
 )
+
+
+def delay_predictor(default: int) -> Param:
+    """The predictor of the compensation at a loop delay the readback shows (per controller)."""
+    return Param(
+        "delay_predictor",
+        "-",
+        "1",
+        default,
+        "the one-step-ahead compensation used when the readback u_applied shows one step of "
+        "loop delay (Jacobi hosts): 1 predicted by the learned one-step model, 2 by the "
+        "controller's own model (ARC, RBF-SMC); as delay_compensation's (docs/hosts.md)",
+        lower=1,
+        upper=2,
+        integer=True,
+    )
+
 DELAY_FORGETTING = Param(
     "delay_forgetting",
     "lambda",
@@ -64,32 +93,33 @@ DELAY_FORGETTING = Param(
 
 
 class ControllerSlave(TableSlave):
-    """Maps theta, p_L -> u and the diagnostic outputs onto a controller core."""
+    """Maps theta, p_L, u_applied -> u and the diagnostic outputs onto a controller core, run
+    from its readback (controller_fmu/readback.py)."""
 
     CORE: ClassVar[type]
-    INPUTS = MEASUREMENTS
+    INPUTS = (*MEASUREMENTS, U_APPLIED)
     DIAGNOSTICS: ClassVar[tuple[Signal, ...]] = ()
+    DELAY_PREDICTOR: ClassVar[int] = 1  # the default of delay_predictor (docs/hosts.md)
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if cls.DIAGNOSTICS:
             cls.OUTPUTS = (CONTROL, *cls.DIAGNOSTICS)
         if cls.PARAMETERS and DELAY_COMPENSATION not in cls.PARAMETERS:
-            cls.PARAMETERS = (*cls.PARAMETERS, DELAY_COMPENSATION, DELAY_FORGETTING)
+            predictor = delay_predictor(cls.DELAY_PREDICTOR)
+            cls.PARAMETERS = (*cls.PARAMETERS, DELAY_COMPENSATION, predictor, DELAY_FORGETTING)
 
     def make_core(self, params: dict[str, float]) -> Any:
+        names = OneStepAhead.PREDICTORS
         compensate = int(params.pop(DELAY_COMPENSATION.name, 0))
+        predictor = int(params.pop("delay_predictor", self.DELAY_PREDICTOR))
         forgetting = params.pop(DELAY_FORGETTING.name, DELAY_FORGETTING.default)
         core = self.CORE(**params)
-        if not compensate:
-            return core
-        return OneStepAhead(core, OneStepAhead.PREDICTORS[compensate - 1], forgetting)
+        fallback = names[compensate - 1] if compensate else None
+        return ReadbackLoop(core, names[predictor - 1], fallback, forgetting)
 
     def advance(self, t: float, h: float) -> None:
-        if isinstance(self.core, OneStepAhead):
-            self.u = self.core.step(t, self.theta, self.p_L, h)
-        else:
-            self.u = self.core.step(t, self.theta, self.p_L)
+        self.u = self.core.step(t, self.theta, self.p_L, self.u_applied, h)
 
     def publish(self) -> None:
         values = self.core.diagnostics() if self._phase == "initialized" else {}
@@ -117,6 +147,7 @@ class RbfSmcControllerSlave(ControllerSlave):
     description = "RBF NN sliding-mode controller without disturbance observers (section 5.1)"
     CORE = RbfSmcController
     PARAMETERS = RBF_SMC_PARAMETERS
+    DELAY_PREDICTOR = 2
     DIAGNOSTICS = (THETA_REF, E1, OMEGA_EST, SIGMA, *WEIGHT_NORMS)
 
 

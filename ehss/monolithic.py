@@ -30,12 +30,15 @@ def run_closed_loop(
     step: float = 1e-3,
     order: str = "gs",
     record_every: int = 1,
+    readback: bool = False,
 ) -> dict[str, np.ndarray]:
     """Run plant and controller for round(stop_time / step) steps; returns recorded columns.
 
     ``order`` "gs" is Gauss-Seidel (no loop delay); "jacobi" feeds the plant the controller's
     previous output (one step of delay, as libcosim and ecos do), with u = 0 before the first.
     ``record_every`` n records every n-th step only (a 10 us run on the 1 ms grid: n = 100).
+    ``readback``: the controller is a ``controller_fmu.readback.ReadbackLoop`` and reads the
+    plant's ``u_applied`` as the FMUs do when the SSP connects it.
     """
     if order not in ("gs", "jacobi"):
         raise ValueError(f"order must be 'gs' or 'jacobi', not {order!r}")
@@ -55,7 +58,10 @@ def run_closed_loop(
         t, h = snapped_interval(k * step, step)  # exactly what the FMUs compute
         theta, p_L = plant.measurement(t)
         omega = plant.omega
-        u = controller.step(t, theta, p_L)
+        if readback:
+            u = controller.step(t, theta, p_L, plant.u_applied, h)  # type: ignore[call-arg]
+        else:
+            u = controller.step(t, theta, p_L)
         if k % record_every == 0:
             rows["time"].append(t)
             rows["theta"].append(theta)

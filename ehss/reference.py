@@ -29,12 +29,14 @@ REFERENCE_DIR = ROOT / "reference"
 START, STOP, STEP = 0.0, 2.0, 1e-3
 REL_TOL = 1e-6  # written for the cross-check format; a co-simulation FMU steps at StepSize
 MAX_VARIABLES = 9  # outputs per _ref.csv (with time: 10 columns)
+# a controller reads the plant's measurements and its valve readback
+_SENSORS = {"theta": "plant.theta", "p_L": "plant.p_L", "u_applied": "plant.u_applied"}
 LOOPS = {  # which recorded loop drives each FMU: the SSP package, and its columns per input
     "EhssPlant": ("arc_slow", {"u": "ctrl.u"}),
-    "ArcController": ("arc_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
-    "RbfSmcController": ("rbf_smc_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
-    "EsoBcController": ("eso_bc_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
-    "PidController": ("pid_slow", {"theta": "plant.theta", "p_L": "plant.p_L"}),
+    "ArcController": ("arc_slow", _SENSORS),
+    "RbfSmcController": ("rbf_smc_slow", _SENSORS),
+    "EsoBcController": ("eso_bc_slow", _SENSORS),
+    "PidController": ("pid_slow", _SENSORS),
 }
 SUFFIXES = ("_ref.csv", "_in.csv", "_ref.opt")
 

@@ -74,6 +74,7 @@ class EhssPlant:
         self.p_L = p["p_L0"]
         self.mode = 1 if self.omega > 0.0 else -1 if self.omega < 0.0 else None
         self.h_internal = 1e-4  # last accepted internal step [s]; the solver's memory
+        self.u_applied = 0.0  # the valve input held over the last step, saturated [V]
 
     # -- physics -----------------------------------------------------------------------------
 
@@ -149,7 +150,7 @@ class EhssPlant:
 
     def step(self, t: float, h: float, u: float) -> None:
         """Advance the state over [t, t + h] with the valve input u held (saturated)."""
-        u = self.saturate(u)
+        u = self.u_applied = self.saturate(u)
         if self._smooth:
             self.mode = 1  # unused by eq. (4)
         elif self.mode is None or (self.mode != STICK and self.omega == 0.0):

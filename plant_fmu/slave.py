@@ -26,6 +26,13 @@ class EhssPlantSlave(TableSlave):
         ),
         Signal("p_L", "Pa", "measured load pressure P_1 - P_2 (with p_L_noise)"),
         Signal("theta_true", "rad", "true angular position (for logging and metrics)"),
+        Signal(
+            "u_applied",
+            "V",
+            "the valve command held over the last communication step, after the saturation at "
+            "+-u_max (a spool-position readback; 0 before the first step): connect it to the "
+            "controller's u_applied",
+        ),
     )
 
     def make_core(self, params: dict[str, float]) -> Any:
@@ -38,3 +45,4 @@ class EhssPlantSlave(TableSlave):
         self.theta, self.p_L = self.core.measurement(self.current_time)
         self.omega = self.core.omega
         self.theta_true = self.core.theta
+        self.u_applied = self.core.u_applied

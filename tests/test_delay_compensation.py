@@ -1,4 +1,6 @@
-"""Delay compensation (controller parameter delay_compensation) in a Jacobi loop."""
+"""Delay compensation (controller parameter delay_compensation) in a Jacobi loop whose readback
+u_applied is not connected (with it connected, the controllers find the delay themselves:
+tests/test_readback.py)."""
 
 from __future__ import annotations
 
@@ -14,12 +16,25 @@ from ehss.results import loop_metrics
 STOP = 4.0
 
 
-@pytest.fixture(scope="module")
-def packages(fmu_dir: Path) -> Path:
-    from ehss.packages import build_packages
+READBACK = """
+[[connections]]
+from = "plant.u_applied"
+to = "ctrl.u_applied"
+"""
 
-    build_packages(fmu_dir)
-    return fmu_dir
+
+@pytest.fixture(scope="module")
+def packages(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The SSP packages without the readback connection."""
+    from ehss.packages import TABLE, build_packages
+
+    out = tmp_path_factory.mktemp("unwired")
+    text = TABLE.read_text()
+    assert READBACK in text
+    table = out / "packages.toml"
+    table.write_text(text.replace(READBACK, ""))
+    build_packages(fmu_dir, out, table)
+    return out
 
 
 # The ARC with the plain differentiator (27) (diff_known_input = 0, the session-2 estimator): the
@@ -114,7 +129,7 @@ def test_the_rbf_smc_model_prediction_removes_the_delay_chattering(packages: Pat
 def test_model_prediction_is_refused_for_a_controller_without_a_model(
     packages: Path, loop: str
 ) -> None:
-    with pytest.raises(Exception, match="delay_compensation = 2 is for the ARC and the RBF-SMC"):
+    with pytest.raises(Exception, match="delay_predictor = 2 are for the ARC and the RBF-SMC"):
         run(packages, loop, "jacobi", 2)
 
 
