@@ -11,9 +11,9 @@ from typing import Any, ClassVar
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.delay import OneStepAhead
-from controller_fmu.readback import ReadbackLoop
 from controller_fmu.eso_bc import ESO_BC_PARAMETERS, EsoBcController
 from controller_fmu.pid import PID_PARAMETERS, PidController
+from controller_fmu.readback import ReadbackLoop
 from fmu_support.params import Param, with_defaults
 from fmu_support.slave import Signal, TableSlave
 
@@ -78,6 +78,7 @@ def delay_predictor(default: int) -> Param:
         upper=2,
         integer=True,
     )
+
 
 DELAY_FORGETTING = Param(
     "delay_forgetting",
