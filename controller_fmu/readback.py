@@ -9,8 +9,8 @@ it is the command held over [t_k-1, t_k]:
   output before that, y_k-2, one step of loop delay.
 
 ``DelayDetector`` tells the two apart; ``ReadbackLoop`` drives a controller core with what it
-finds: no compensation at delay 0, the one-step-ahead compensation of controller_fmu/delay.py at
-delay 1, and at either the core's observers advanced on the command really applied. While the
+finds: at delay 0 no compensation, the core's observers advanced on the command really applied;
+at delay 1 the one-step-ahead compensation of controller_fmu/delay.py. While the
 readback explains none of the controller's outputs (unconnected: it stays at its start value),
 the loop delay is unknown and the controller runs as its ``fallback`` says (the FMU parameter
 ``delay_compensation``).
@@ -40,7 +40,7 @@ class DelayDetector:
     either way.
     """
 
-    CONFIRM = 3  # an unconnected readback (0) can match an output of 0 at the start only once
+    CONFIRM = 2  # an unconnected readback (0) matches an output of 0 once at most, at the start
     ABS_TOL = 1e-12  # V: a readback of exactly 0 V against an output of 0 V
 
     def __init__(self, tolerance: float = 1e-9) -> None:
@@ -98,7 +98,12 @@ class ReadbackLoop:
     ``predictor`` (``OneStepAhead.PREDICTORS``) is the compensation at a detected delay of one
     step; ``fallback`` the one while no delay is known (None: none). Every core keeps the command
     it assumes held over the last interval in its attribute ``u`` (it advances its observers on
-    it): with a delay known, that is set to the readback before the core's step.
+    it). At delay 0 that is set to the readback before the core's step: the command really
+    applied (its own last output, clipped where the plant's valve limit is lower). At delay 1 the
+    core keeps its own command for the sample, as ``OneStepAhead`` does: the observers then take
+    up what the prediction missed. Advancing them on the command really held instead (the
+    readback before the step, the predicted interval's command for the look-ahead) was measured
+    2-8 times worse for the ARC (docs/hosts.md).
     """
 
     def __init__(
@@ -127,13 +132,13 @@ class ReadbackLoop:
             u = core.step(t, theta, p_L)
             if self.fallback is not None:  # as without a readback: the own outputs as held
                 u = self.fallback.command_ahead(t, theta, p_L, h, self.y_prev, self.y_before)
-        else:
+        elif delay == 0:
             core.u = u_applied  # the observers advance on the command really held
             u = core.step(t, theta, p_L)
-            if delay == 1:
-                held = self.detector.saturate(self.y_prev)  # held over [t, t + h]
-                core.u = held  # the look-ahead step advances on it
-                u = self.compensation.command_ahead(t, theta, p_L, h, held, u_applied)
+        else:  # the core advances on its own command for t (see the class docstring)
+            u = core.step(t, theta, p_L)
+            held = self.detector.saturate(self.y_prev)  # held over [t, t + h]
+            u = self.compensation.command_ahead(t, theta, p_L, h, held, u_applied)
         self.y_before, self.y_prev = self.y_prev, u
         return u
 

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 # the rows of ehss.hosts_report.ROWS
-HOST_ROWS = ("master", "libcosim", "ecos", "ecospy", "master-comp", "master-gs")
+HOST_ROWS = ("master", "libcosim", "ecos", "ecospy", "master-gs")
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -84,8 +84,11 @@ def _hosts(args: argparse.Namespace) -> int:
         raise ValueError(f"--stop {args.stop!r}: must be positive")
     names = args.hosts or list(ROWS)
     progress = lambda message: print(message, file=sys.stderr)  # noqa: E731
-    rows = compare(Path(args.fmus), args.stop, names, progress, args.loops)
-    text = markdown(rows, args.stop)
+    overrides: dict[str, dict[str, float]] = {}
+    for comp, var, value in args.set or ():
+        overrides.setdefault(comp, {})[var] = value
+    rows = compare(Path(args.fmus), args.stop, names, progress, args.loops, overrides)
+    text = markdown(rows, args.stop, overrides)
     with atomic_path(Path(args.out) / "hosts.md") as tmp:
         tmp.write_text(text)
     print(text + f"\nwrote {Path(args.out) / 'hosts.md'}")
@@ -204,6 +207,13 @@ def make_parser() -> argparse.ArgumentParser:
     hosts.add_argument("--fmus", default="fmus", help="folder of the SSPs (default: fmus)")
     hosts.add_argument("--hosts", nargs="+", choices=HOST_ROWS, help="default: all")
     hosts.add_argument("--loops", nargs="+", metavar="LOOP", help="e.g. arc_slow (default: all)")
+    hosts.add_argument(
+        "--set",
+        action="append",
+        type=_assignment,
+        metavar="COMP.VAR=VALUE",
+        help="a parameter value in every package, e.g. plant.c_f=100 (repeatable)",
+    )
     hosts.set_defaults(run=_hosts)
     val = sub.add_parser("validate", help="simulate an FMU with fmpy, check it against references")
     val.add_argument("fmu", help="the FMU")

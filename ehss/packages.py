@@ -69,14 +69,19 @@ def _parameters(md: Any, values: dict[str, Any], where: str) -> tuple[Parameter,
 
 
 def package_system(
-    table: dict[str, Any], controller: str, scenario: str, descriptions: dict[str, Any]
+    table: dict[str, Any],
+    controller: str,
+    scenario: str,
+    descriptions: dict[str, Any],
+    overrides: dict[str, dict[str, Any]] | None = None,
 ) -> System:
-    """The system of one package; ``descriptions`` maps a component to its modelDescription."""
+    """The system of one package; ``descriptions`` maps a component to its modelDescription,
+    ``overrides`` a component to parameter values set beside (or over) the scenario's."""
     where = f"{TABLE.name}: {controller}_{scenario}"
     components = []
     for name in table["components"]:
         md = descriptions[name]
-        values = table["scenarios"][scenario].get(name, {})
+        values = table["scenarios"][scenario].get(name, {}) | (overrides or {}).get(name, {})
         components.append(
             Component(
                 name=name,
@@ -102,11 +107,15 @@ def package_system(
 
 
 def build_packages(
-    fmus_dir: Path, dest: Path | None = None, table_path: Path = TABLE
+    fmus_dir: Path,
+    dest: Path | None = None,
+    table_path: Path = TABLE,
+    overrides: dict[str, dict[str, Any]] | None = None,
 ) -> PackageReport:
     """Make ``<controller>_<scenario>.ssp`` in ``dest`` (default ``fmus_dir``) for every
     controller and scenario of the table whose FMUs are in ``fmus_dir``; a controller whose FMU
-    is not built yet is skipped, with the reason in the report."""
+    is not built yet is skipped, with the reason in the report. ``overrides`` maps a component
+    to parameter values bound in every package beside the scenario's."""
     fmus_dir = Path(fmus_dir)
     dest = Path(dest) if dest is not None else fmus_dir
     table = load_table(table_path)
@@ -126,7 +135,7 @@ def build_packages(
             name: read_fmu_description(path, f"component '{name}'") for name, path in files.items()
         }
         for scenario in table["scenarios"]:
-            system = package_system(table, controller, scenario, descriptions)
+            system = package_system(table, controller, scenario, descriptions, overrides)
             fmus = {c.name: files[c.name] for c in system.components}
             target = dest / f"{controller}_{scenario}.ssp"
             pack_ssp(system, fmus, target)

@@ -113,9 +113,43 @@ def test_ehss_hosts_writes_the_side_by_side_table(
     table = (tmp_path / "hosts.md").read_text()
     assert capsys.readouterr().out.startswith(table)
     rows = [line for line in table.splitlines() if line.startswith("| arc_")]
-    assert len(rows) == 2 * 6  # two loops, six runs each
-    jacobi = [
-        float(row.split("|")[3]) for row in rows if "Gauss" not in row and "compensation" not in row
-    ]
+    assert len(rows) == 2 * 5  # two loops, five runs each
+    jacobi = [float(row.split("|")[3]) for row in rows if "Gauss" not in row]
     assert len(jacobi) == 8 and max(jacobi) <= hosts.ECOS_CSV_RESOLUTION + TOL
+    gs_ratio = [float(row.split("|")[6]) for row in rows if "Gauss" in row]
+    assert gs_ratio == [1.0, 1.0]  # M_e / GS
     assert main([*args, "--loops", "nope"]) == 1
+
+
+def test_ehss_hosts_sets_a_parameter_in_every_package(
+    ssps: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ehss.cli import main
+
+    folder = str(ssps["slow"].parent)
+    args = ["hosts", "--stop", "0.05", "--fmus", folder, "--out", str(tmp_path)]
+    hosts_ = ["--hosts", "master", "master-gs", "--loops", "pid_slow"]
+    assert main([*args, *hosts_]) == 0
+    nominal = (tmp_path / "hosts.md").read_text()
+    assert main([*args, *hosts_, "--set", "plant.c_f=100"]) == 0
+    smooth = (tmp_path / "hosts.md").read_text()
+    assert "--set plant.c_f=100" in smooth
+    metrics = [text.split("| pid_slow |")[1].splitlines()[0] for text in (nominal, smooth)]
+    assert metrics[0] != metrics[1]  # another plant
+
+
+@pytest.mark.parametrize("host", ["libcosim", "ecospy"])
+def test_a_jacobi_host_wires_the_readback_and_keeps_the_gauss_seidel_figures(
+    host: str, ssps: dict[str, Path]
+) -> None:
+    """The hosts link plant.u_applied -> ctrl.u_applied from the SSP: the ESO-BC, whose
+    uncompensated Jacobi loop chatters 2-4 times more, keeps its Gauss-Seidel figures there
+    (over these 2 s: M_e 1.04 times, chattering 1.4 times)."""
+    from ehss.metrics import tracking_metrics
+
+    ssp = ssps["slow"].parent / "eso_bc_slow.ssp"
+    run = _run_or_skip(host, ssp, "slow")
+    gs = hosts.run_master(ssp, STOP, order="gs")
+    jacobi, reference = (tracking_metrics(r["ctrl.e1"], r["ctrl.u"]) for r in (run, gs))
+    assert jacobi["max_deg"] < 1.1 * reference["max_deg"]
+    assert jacobi["chattering_v"] < 1.8 * reference["chattering_v"]
