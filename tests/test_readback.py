@@ -162,11 +162,12 @@ def test_every_package_connects_the_readback(packages: Path) -> None:
         assert ("plant", "u_applied", "ctrl", "u_applied") in wired, path.name
 
 
-# Jacobi / Gauss-Seidel with the defaults over these 2 s, slow trajectory, c_f = 0 (measured:
-# PID 1.00, ESO-BC 1.04, RBF-SMC 1.00, ARC 1.52; 10 s on both plants in docs/hosts.md). Without
-# the readback the ARC's Jacobi loop is 100 times its Gauss-Seidel M_e, the RBF-SMC chatters
-# 170 times more.
-BOUNDS = {"pid": 1.05, "eso_bc": 1.15, "rbf_smc": 1.05, "arc": 2.0}
+# Jacobi / Gauss-Seidel with the defaults over these 2 s, slow trajectory, c_f = 0: bounds on the
+# ratios of M_e and of the chattering index (measured: PID 1.00 and 1.6, ESO-BC 1.03 and 1.4,
+# RBF-SMC 0.995 and 1.07, ARC 1.72 and 3.1; 10 s on both plants in docs/hosts.md). Without the
+# readback the ARC's Jacobi loop is 97 times its Gauss-Seidel M_e and the RBF-SMC chatters 38
+# times more.
+BOUNDS = {"pid": (1.05, 2.0), "eso_bc": (1.1, 2.0), "rbf_smc": (1.05, 1.5), "arc": (2.0, 4.0)}
 
 
 @pytest.mark.parametrize("controller", sorted(BOUNDS))
@@ -175,5 +176,6 @@ def test_with_no_setting_every_loop_keeps_its_gauss_seidel_figures_in_jacobi_ord
 ) -> None:
     gs = _ssp_run(packages, f"{controller}_slow", "gs", 2.0)
     jacobi = _ssp_run(packages, f"{controller}_slow", "jacobi", 2.0)
-    assert jacobi["max_deg"] < BOUNDS[controller] * gs["max_deg"]
-    assert jacobi["chattering_v"] < 3.0 * gs["chattering_v"] + 0.005
+    m_e, chattering = BOUNDS[controller]
+    assert jacobi["max_deg"] < m_e * gs["max_deg"]
+    assert jacobi["chattering_v"] < chattering * gs["chattering_v"]

@@ -14,8 +14,16 @@ from pathlib import Path
 import pytest
 
 from controller_fmu.arc import ArcController, RbfSmcController
+from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
+from controller_fmu.readback import ReadbackLoop
+from controller_fmu.slaves import (
+    ArcControllerSlave,
+    EsoBcControllerSlave,
+    PidControllerSlave,
+    RbfSmcControllerSlave,
+)
 from ehss.cli import main
 from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
@@ -40,6 +48,16 @@ CORES = {
     "pid": PidController,
 }
 SHORT = 2.0
+# the FMUs' delay_predictor defaults
+PREDICTORS = {
+    name: OneStepAhead.PREDICTORS[slave.DELAY_PREDICTOR - 1]
+    for name, slave in (
+        ("arc", ArcControllerSlave),
+        ("rbf_smc", RbfSmcControllerSlave),
+        ("eso_bc", EsoBcControllerSlave),
+        ("pid", PidControllerSlave),
+    )
+}
 
 
 @pytest.fixture(scope="module")
@@ -61,9 +79,9 @@ def _core_metrics(packages: Path, task: Task) -> dict[str, float]:
     package = packages / task.package
     plant = _parameter_set(package, task.scenario, "plant") | {"c_f": task.c_f}
     ctrl = _parameter_set(package, task.scenario, "ctrl")
-    run = run_closed_loop(
-        EhssPlant(**plant), CORES[task.controller](**ctrl), task.stop, task.step, task.order
-    )
+    predictor = PREDICTORS[task.controller]
+    loop = ReadbackLoop(CORES[task.controller](**ctrl), predictor)  # what the FMU runs
+    run = run_closed_loop(EhssPlant(**plant), loop, task.stop, task.step, task.order, readback=True)
     stride = round(1e-3 / task.step)
     return tracking_metrics(run["e1"][::stride], run["u"][::stride])
 
