@@ -120,53 +120,67 @@ class ArxPredictor:
         self.learned += 1
 
 
+PREDICTORS = ("arx", "model")
+
+
+def make_predictor(core: Any, predictor: str, forgetting: float) -> ArxPredictor | None:
+    """The learned predictor for ``"arx"``; None for ``"model"``, the core's own (enabled here:
+    the RBF-SMC's observers start to run beside its law)."""
+    if predictor not in PREDICTORS:
+        raise ValueError(f"predictor must be one of {PREDICTORS}, not {predictor!r}")
+    if predictor == "arx":
+        return ArxPredictor(forgetting)
+    if not hasattr(core, "predict_measurements"):
+        raise ValueError(
+            f"{type(core).__name__} has no model of its own to predict with "
+            "(delay_compensation = 2 and delay_predictor = 2 are for the ARC and the "
+            "RBF-SMC; use 1)"
+        )
+    core.enable_prediction()
+    return None
+
+
+def command_ahead(
+    core: Any,
+    arx: ArxPredictor | None,
+    t: float,
+    theta: float,
+    p_L: float,
+    h: float,
+    u_held: float,
+    u_before: float,
+) -> float:
+    """After ``core``'s step on the samples at t: the command for [t + h, t + 2h], from a copy of
+    the core stepped once on the samples predicted for t + h (by ``arx``, or by the core's own
+    model if None), with ``u_held`` held over [t, t + h] and ``u_before`` over [t - h, t]."""
+    if arx is None:
+        theta_ahead, p_ahead = core.predict_measurements(h, u_held)
+    else:
+        theta_ahead, p_ahead = arx.predict(theta, p_L, u_held, u_before, h)
+    # a copy to step once and discard (the ARC's shares its constant parts)
+    ahead = (
+        core.copy_for_prediction() if hasattr(core, "copy_for_prediction") else copy.deepcopy(core)
+    )
+    return ahead.step(t + h, theta_ahead, p_ahead)
+
+
 class OneStepAhead:
     """A controller core driven with measurements predicted one communication step ahead."""
 
-    PREDICTORS = ("arx", "model")
+    PREDICTORS = PREDICTORS
 
     def __init__(self, core: Any, predictor: str = "arx", forgetting: float = 0.999) -> None:
-        if predictor not in self.PREDICTORS:
-            raise ValueError(f"predictor must be one of {self.PREDICTORS}, not {predictor!r}")
         self.core = core
-        self.arx: ArxPredictor | None = None
-        if predictor == "model":
-            if not hasattr(core, "predict_measurements"):
-                raise ValueError(
-                    f"{type(core).__name__} has no model of its own to predict with "
-                    "(delay_compensation = 2 and delay_predictor = 2 are for the ARC and the "
-                    "RBF-SMC; use 1)"
-                )
-            core.enable_prediction()
-        else:
-            self.arx = ArxPredictor(forgetting)
+        self.arx = make_predictor(core, predictor, forgetting)
         self.u_held = 0.0  # the command output at the previous step: held over [t, t + h]
         self.u_before = 0.0  # the one before: held over [t - h, t]
 
     def step(self, t: float, theta: float, p_L: float, h: float) -> float:
         """The command for [t + h, t + 2h] from the samples at t."""
         self.core.step(t, theta, p_L)
-        u = self.command_ahead(t, theta, p_L, h, self.u_held, self.u_before)
+        u = command_ahead(self.core, self.arx, t, theta, p_L, h, self.u_held, self.u_before)
         self.u_before, self.u_held = self.u_held, u
         return u
-
-    def command_ahead(
-        self, t: float, theta: float, p_L: float, h: float, u_held: float, u_before: float
-    ) -> float:
-        """After the core's step on the samples at t: the command for [t + h, t + 2h], with
-        ``u_held`` held over [t, t + h] and ``u_before`` over [t - h, t]."""
-        if self.arx is None:
-            theta_ahead, p_ahead = self.core.predict_measurements(h, u_held)
-        else:
-            theta_ahead, p_ahead = self.arx.predict(theta, p_L, u_held, u_before, h)
-        return self._look_ahead_copy().step(t + h, theta_ahead, p_ahead)
-
-    def _look_ahead_copy(self) -> Any:
-        """A copy of the core to step once and discard (the ARC's shares its constant parts)."""
-        core = self.core
-        if hasattr(core, "copy_for_prediction"):
-            return core.copy_for_prediction()
-        return copy.deepcopy(core)
 
     def diagnostics(self) -> dict[str, float]:
         return self.core.diagnostics()

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from controller_fmu.delay import OneStepAhead
+from controller_fmu.delay import command_ahead, make_predictor
 
 UNKNOWN = None  # no delay found (yet): the fallback runs
 
@@ -95,15 +95,15 @@ class DelayDetector:
 class ReadbackLoop:
     """A controller core run from its readback ``u_applied``: the module docstring.
 
-    ``predictor`` (``OneStepAhead.PREDICTORS``) is the compensation at a detected delay of one
-    step; ``fallback`` the one while no delay is known (None: none). Every core keeps the command
-    it assumes held over the last interval in its attribute ``u`` (it advances its observers on
-    it). At delay 0 that is set to the readback before the core's step: the command really
-    applied (its own last output, clipped where the plant's valve limit is lower). At delay 1 the
-    core keeps its own command for the sample, as ``OneStepAhead`` does: the observers then take
-    up what the prediction missed. Advancing them on the command really held instead (the
-    readback before the step, the predicted interval's command for the look-ahead) was measured
-    2-8 times worse for the ARC (docs/hosts.md).
+    ``predictor`` (``controller_fmu.delay.PREDICTORS``) is the compensation at a detected delay
+    of one step; ``fallback`` the one while no delay is known (None: none). Every core keeps the
+    command it assumes held over the last interval in its attribute ``u`` (it advances its
+    observers on it). At delay 0 that is set to the readback before the core's step: the command
+    really applied (its own last output, clipped where the plant's valve limit is lower). At
+    delay 1 the core keeps its own command for the sample, as ``OneStepAhead`` does: the
+    observers then take up what the prediction missed. Advancing them on the command really held
+    instead (the readback before the step, the predicted interval's command for the look-ahead)
+    was measured 2-4 times worse for the ARC (docs/hosts.md).
     """
 
     def __init__(
@@ -111,11 +111,14 @@ class ReadbackLoop:
     ) -> None:
         self.core = core
         self.detector = DelayDetector()
-        self.compensation = OneStepAhead(core, predictor, forgetting)
-        if fallback is None or fallback == predictor:
-            self.fallback = None if fallback is None else self.compensation
-        else:
-            self.fallback = OneStepAhead(core, fallback, forgetting)
+        self.predictor, self.fallback = predictor, fallback
+        # the learned predictor of each ("arx") or None ("model"), by name: one object each, and
+        # no reference to the core but self.core (an FMU state keeps no shared references)
+        self.arx = {
+            name: make_predictor(core, name, forgetting)
+            for name in dict.fromkeys((predictor, fallback))
+            if name is not None
+        }
         self.y_prev = 0.0  # the output of the previous step (the FMU's initial output: 0)
         self.y_before = 0.0  # the one before
 
@@ -131,14 +134,16 @@ class ReadbackLoop:
         if delay is UNKNOWN:
             u = core.step(t, theta, p_L)
             if self.fallback is not None:  # as without a readback: the own outputs as held
-                u = self.fallback.command_ahead(t, theta, p_L, h, self.y_prev, self.y_before)
+                arx = self.arx[self.fallback]
+                u = command_ahead(core, arx, t, theta, p_L, h, self.y_prev, self.y_before)
         elif delay == 0:
             core.u = u_applied  # the observers advance on the command really held
             u = core.step(t, theta, p_L)
         else:  # the core advances on its own command for t (see the class docstring)
             u = core.step(t, theta, p_L)
             held = self.detector.saturate(self.y_prev)  # held over [t, t + h]
-            u = self.compensation.command_ahead(t, theta, p_L, h, held, u_applied)
+            arx = self.arx[self.predictor]
+            u = command_ahead(core, arx, t, theta, p_L, h, held, u_applied)
         self.y_before, self.y_prev = self.y_prev, u
         return u
 
