@@ -119,6 +119,7 @@ def test_build_packages_makes_one_checked_package_per_controller_and_scenario(
             "plant.theta -> ctrl.theta",
             "plant.p_L -> ctrl.p_L",
             "ctrl.u -> plant.u",
+            "plant.u_applied -> ctrl.u_applied",
         }
 
 
@@ -127,13 +128,15 @@ def test_the_master_equals_the_monolithic_loop_bit_for_bit(
     fmu_dir: Path, tmp_path: Path, order: str
 ) -> None:
     from controller_fmu.pid import PidController
+    from controller_fmu.readback import ReadbackLoop
     from controller_fmu.trajectories import SCENARIOS
     from ehss.monolithic import run_closed_loop
     from plant_fmu.model import EhssPlant
 
     build_packages(fmu_dir, tmp_path)
     result = simulate_ssp(tmp_path / "pid_slow.ssp", stop=0.5, order=order, quiet=True)
-    core = run_closed_loop(EhssPlant(c_f=0.0), PidController(**SCENARIOS["slow"]), 0.5, 1e-3, order)
+    pid = ReadbackLoop(PidController(**SCENARIOS["slow"]), "arx")  # what the FMU runs
+    core = run_closed_loop(EhssPlant(c_f=0.0), pid, 0.5, 1e-3, order, readback=True)
     for column, name in (("plant.theta", "theta"), ("plant.p_L", "p_L"), ("ctrl.u", "u")):
         assert np.array_equal(result[column], core[name]), column
     assert np.array_equal(result["ctrl.e1"], core["e1"])
