@@ -66,7 +66,9 @@ def compare(
     parameter sets have those values, made from the FMUs in ``fmus``."""
     if overrides:
         with tempfile.TemporaryDirectory(prefix="ehss_hosts_") as folder:
-            build_packages(Path(fmus), Path(folder), overrides=overrides)
+            report = build_packages(Path(fmus), Path(folder), overrides=overrides)
+            if report.skipped:
+                raise hosts.HostError("; ".join(report.skipped))
             return compare(Path(folder), stop, host_names, progress, loops)
     table = load_table()
     every = [f"{c}_{s}" for c in table["controllers"] for s in table["scenarios"]]

@@ -121,13 +121,12 @@ def test_ehss_hosts_writes_the_side_by_side_table(
     assert main([*args, "--loops", "nope"]) == 1
 
 
-def test_ehss_hosts_sets_a_parameter_in_every_package(
-    ssps: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_ehss_hosts_sets_a_parameter_in_every_package(fmu_dir: Path, tmp_path: Path) -> None:
+    """The packages are made again from the FMUs beside them, with the value bound."""
     from ehss.cli import main
 
-    folder = str(ssps["slow"].parent)
-    args = ["hosts", "--stop", "0.05", "--fmus", folder, "--out", str(tmp_path)]
+    build_packages(fmu_dir)
+    args = ["hosts", "--stop", "0.05", "--fmus", str(fmu_dir), "--out", str(tmp_path)]
     hosts_ = ["--hosts", "master", "master-gs", "--loops", "pid_slow"]
     assert main([*args, *hosts_]) == 0
     nominal = (tmp_path / "hosts.md").read_text()
