@@ -210,7 +210,7 @@ def test_the_plant_at_half_the_step_passes_the_default_band(
     """A continuous model at a 0.5 ms communication step, its input held over each 1 ms sample
     (what the reference's input means), passes: compared at the reference's 1 ms times."""
     fmu = fmu_dir / "EhssPlant.fmu"
-    names = ["theta", "omega", "p_L", "theta_true"]
+    names = list(read_csv(REFERENCE_DIR / "EhssPlant_ref.csv").dtype.names[1:])
     opts = read_opt(REFERENCE_DIR / "EhssPlant_ref.opt") | {"StepSize": 5e-4}
     run = simulate(fmu, held(read_csv(REFERENCE_DIR / "EhssPlant_in.csv")), opts, names)
     assert len(run) == 4001
@@ -374,15 +374,16 @@ def test_junit_json_and_plots_report_every_variable(
     fmu = str(fmu_dir / "EhssPlant.fmu")
     junit, report, plots = tmp_path / "v.xml", tmp_path / "v.json", tmp_path / "plots"
     args = ["--junit", str(junit), "--json", str(report), "--plot", str(plots)]
-    # the inertia 1 % up fails theta, omega, p_L; a wide atol for theta only keeps it passing
+    # the inertia 1 % up fails theta, omega, p_L, theta_true; a wide atol for theta keeps it
+    # passing (and the command the plant held, u_applied, is its input: unchanged)
     status = main(["validate", fmu, "--start-values", "J", "0.202", "--atol", "theta=1", *args])
     assert status == 1
     capsys.readouterr()
-    names = ["theta", "omega", "p_L", "theta_true"]
+    names = list(read_csv(REFERENCE_DIR / "EhssPlant_ref.csv").dtype.names[1:])
     suite = ET.parse(junit).getroot().find("testsuite")
     cases = suite.findall("testcase")
     assert [c.get("name") for c in cases] == names
-    assert suite.get("tests") == "4" and suite.get("failures") == "3"
+    assert suite.get("tests") == str(len(names)) and suite.get("failures") == "3"
     failed = [c.get("name") for c in cases if c.find("failure") is not None]
     assert failed == ["omega", "p_L", "theta_true"]
     props = {p.get("name"): float(p.get("value")) for p in cases[1].iter("property")}
@@ -454,7 +455,8 @@ def test_example_ci_job_validates_a_released_fmu_against_its_shipped_references(
     good = _ci_job(tmp_path, "EhssPlant.fmu", "validation")
     assert good.returncode == 0, good.stdout + good.stderr
     suite = ET.parse(tmp_path / "validation" / "EhssPlant.xml").getroot().find("testsuite")
-    assert suite.get("tests") == "4" and suite.get("failures") == "0"
+    names = read_csv(REFERENCE_DIR / "EhssPlant_ref.csv").dtype.names[1:]
+    assert suite.get("tests") == str(len(names)) and suite.get("failures") == "0"
     assert json.loads((tmp_path / "validation" / "EhssPlant.json").read_text())["passed"]
     assert not (tmp_path / "validation" / "plots").exists()
     bad = _ci_job(tmp_path, "EhssPlant.fmu", "wrong", "--start-values", "J", "0.202")
