@@ -89,12 +89,13 @@ def bundle(packages: list[Path], folder: Path) -> str:
 
 
 def compile_shim(dest: Path) -> Path:
-    """Compile the status shim into ``dest`` (a shared library)."""
+    """Compile the status shim (``fmu_support/status_shim.c`` and the checks it makes,
+    ``shim_checks.c``) into ``dest`` (a shared library)."""
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise BuildError("no C compiler (cc/gcc) found: it is needed for the FMU status shim")
     include = Path(fmpy.__file__).parent / "c-code"
-    source = ROOT / "fmu_support" / "status_shim.c"
+    sources = [ROOT / "fmu_support" / name for name in ("status_shim.c", "shim_checks.c")]
     cmd = [
         compiler,
         "-shared",
@@ -104,7 +105,7 @@ def compile_shim(dest: Path) -> Path:
         f"-I{include}",
         "-o",
         str(dest),
-        str(source),
+        *map(str, sources),
         "-ldl",
     ]
     result = subprocess.run(cmd, capture_output=True, text=True)

@@ -6,18 +6,15 @@ and FMU state that includes the core's hidden numpy state.
 A slave subclasses ``TableSlave``, sets PARAMETERS / INPUTS / OUTPUTS, and implements
 ``make_core(params)``, ``advance(t, h)`` and ``publish()``. It never raises into pythonfmu: a
 Python exception there is fmi2Fatal and frees the instance, so every entry point catches, logs
-the error and reports fmi2Error through the status shim (fmu_support/status_shim.c).
+the error with fmi2Error, which the status shim (fmu_support/status_shim.c) returns.
 """
 
 from __future__ import annotations
 
-import ctypes
 import math
-import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Slave, Integer, Real
@@ -53,20 +50,6 @@ class FmuError(Exception):
     """A condition that makes the current FMI call return fmi2Error, with its message."""
 
 
-def _shim_reporter(resources: str | None, model_identifier: str) -> Callable[[int], None]:
-    """``ehss_report_status`` of this FMU's status shim, or a no-op where there is none."""
-    if not resources or not sys.platform.startswith("linux"):
-        return lambda status: None
-    path = Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so"
-    try:
-        report = ctypes.CDLL(os.fspath(path)).ehss_report_status
-    except (OSError, AttributeError):
-        return lambda status: None
-    report.argtypes = [ctypes.c_int]
-    report.restype = None
-    return report
-
-
 class TableSlave(Fmi2Slave):
     """A co-simulation slave over a numerical core, its variables declared by tables."""
 
@@ -88,7 +71,6 @@ class TableSlave(Fmi2Slave):
         self._units: dict[str, str] = {}
         self._ranges: dict[str, tuple[float, float]] = {}
         self._parameter_names = {p.name for p in self.PARAMETERS}
-        self._report = _shim_reporter(self.resources, self.modelName)
         for p in self.PARAMETERS:
             kind = Integer if p.integer else Real
             setattr(self, p.name, int(p.default) if p.integer else float(p.default))
@@ -176,8 +158,7 @@ class TableSlave(Fmi2Slave):
     # -- errors ----------------------------------------------------------------------------
 
     def _fail(self, message: str, status: Fmi2Status = Fmi2Status.error) -> None:
-        self.log(message, status)
-        self._report(int(status))
+        self.log(message, status)  # the status shim returns the worst status logged in a call
 
     def _guarded(self, what: str, action: Callable[[], Any], default: Any = None) -> Any:
         try:

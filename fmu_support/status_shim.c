@@ -5,53 +5,103 @@
  * later call on that instance crashes the host; a Python slave can report nothing between OK
  * and Discard. This shim sits in front of it: it exports the FMI 2.0 functions, forwards each
  * to pythonfmu's binary (shipped beside it as <modelIdentifier>_pythonfmu.so), and returns the
- * worse of pythonfmu's status and the one the slave reported during the call through
- * ehss_report_status() (called from Python with ctypes, only when something is wrong). An
+ * worse of pythonfmu's status and the worst status the slave logged during the call (the slave
+ * logs a sentence with fmi2Error when something is wrong; pythonfmu hands every message of a
+ * call to the logger callback before the call returns, and the shim's callback is the one
+ * pythonfmu holds, so the status reaches the shim copy and the instance that made the call). An
  * instance whose Python side died (fmi2Fatal) is not called again: every later call returns
  * fmi2Error, and freeing it does not touch the dead Python object.
  *
+ * Before pythonfmu sees them, fmi2Instantiate checks what pythonfmu would crash on or ignore:
+ * the resource location (every file URI form FMI 2.0 allows, decoded; anything else refused
+ * with a message), the fmuGUID against the modelDescription.xml beside the resources folder,
+ * and the fmuType (Co-Simulation only). Serialized FMU states carry a header with their length
+ * and a CRC-32, so a truncated or corrupted state is refused by fmi2DeSerializeFMUstate.
+ *
  * Logging: warnings and errors reach the host's logger whether or not it switched logging on
- * (as in the Modelica Reference-FMUs); other messages only when it did. pythonfmu is always
- * instantiated with logging on, and the shim filters.
+ * (as in the Modelica Reference-FMUs); other messages only when it did, and only in the
+ * categories it asked for. pythonfmu is always instantiated with logging on for every
+ * category, and the shim filters.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
 
 #include "fmi2FunctionTypes.h"
+#include "shim_checks.h"
 
 #define EXPORT __attribute__((visibility("default")))
+#define PATH_CAP 4096
 
 typedef struct {
     fmi2Component inner;
     int dead;
+    int in_call;                          /* a forwarded call runs: logged statuses count */
+    int reported;                         /* the worst status logged during that call */
     int logging_on;                       /* what the host asked for */
+    size_t n_categories;                  /* 0: every category */
+    char **categories;
+    char *name;
     fmi2CallbackFunctions host;           /* the host's callbacks */
     fmi2CallbackFunctions to_pythonfmu;   /* ours, handed to pythonfmu */
 } Instance;
 
+static void vlog_to(const fmi2CallbackFunctions *cb, fmi2String name, fmi2Status status,
+                    fmi2String category, const char *format, va_list args) {
+    if (cb == NULL || cb->logger == NULL) return;
+    char text[4096];
+    vsnprintf(text, sizeof text, format ? format : "", args);
+    cb->logger(cb->componentEnvironment, name ? name : "", status, category, "%s", text);
+}
+
+/* A message of the shim itself (always shown: it is an error or a warning). */
+static void shim_log(const fmi2CallbackFunctions *cb, fmi2String name, fmi2Status status,
+                     const char *format, ...) {
+    va_list args;
+    va_start(args, format);
+    vlog_to(cb, name, status, status >= fmi2Error ? "logStatusError" : "logStatusWarning",
+            format, args);
+    va_end(args);
+}
+
+static int category_on(const Instance *inst, fmi2String category) {
+    if (inst->n_categories == 0) return 1;
+    for (size_t i = 0; i < inst->n_categories; i++)
+        if (category != NULL && strcmp(inst->categories[i], category) == 0) return 1;
+    return 0;
+}
+
 static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                        fmi2String category, fmi2String message, ...) {
     Instance *inst = (Instance *)env;
-    if (inst == NULL || inst->host.logger == NULL) return;
-    if (status < fmi2Warning && !inst->logging_on) return;
-    char text[4096];
+    if (inst == NULL) return;
+    if (inst->in_call && (int)status > inst->reported) inst->reported = (int)status;
+    if (status < fmi2Warning && !(inst->logging_on && category_on(inst, category))) return;
     va_list args;
     va_start(args, message);
-    vsnprintf(text, sizeof text, message ? message : "", args);
+    vlog_to(&inst->host, name, status, category, message, args);
     va_end(args);
-    inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
+}
+
+static void set_categories(Instance *inst, size_t n, const fmi2String cats[]) {
+    for (size_t i = 0; i < inst->n_categories; i++) free(inst->categories[i]);
+    free(inst->categories);
+    inst->categories = NULL;
+    inst->n_categories = 0;
+    if (n == 0 || cats == NULL) return;
+    inst->categories = (char **)calloc(n, sizeof(char *));
+    if (inst->categories == NULL) return; /* out of memory: every category */
+    for (size_t i = 0; i < n; i++)
+        if (cats[i] != NULL) inst->categories[inst->n_categories++] = strdup(cats[i]);
 }
 
 static void *real_lib = NULL;
-static __thread int *current_status = NULL;
-
-EXPORT void ehss_report_status(int status) {
-    if (current_status != NULL && status > *current_status) *current_status = status;
-}
 
 /* pythonfmu's binary (0.7) releases its global Python state twice at process exit: first the C++
  * static destructor of its shared_ptr, run by exit()'s handlers, then its destructor function
@@ -101,57 +151,78 @@ static void *sym(const char *name) {
 
 static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b : a; }
 
-/* Forward a status-returning call on an instance, merging the reported status. */
-#define FORWARD(type, name, ...)                                          \
+/* Forward a status-returning call on an instance, merging the status logged during it. */
+#define FORWARD_CALL(type, name, ...)                                     \
     Instance *inst = (Instance *)c;                                       \
     if (inst == NULL || inst->dead) return fmi2Error;                     \
     REAL(type, name)                                                      \
     if (p_##name == NULL) return fmi2Error;                               \
-    int reported = fmi2OK;                                                \
-    current_status = &reported;                                           \
-    fmi2Status s = p_##name(inst->inner, __VA_ARGS__);                    \
-    current_status = NULL;                                                \
+    inst->reported = fmi2OK;                                              \
+    inst->in_call = 1;                                                    \
+    fmi2Status s = p_##name(__VA_ARGS__);                                 \
+    inst->in_call = 0;                                                    \
     if (s == fmi2Fatal) { inst->dead = 1; return fmi2Error; }             \
-    return worst(s, reported);
+    return worst(s, inst->reported);
 
-#define FORWARD0(type, name)                                              \
-    Instance *inst = (Instance *)c;                                       \
-    if (inst == NULL || inst->dead) return fmi2Error;                     \
-    REAL(type, name)                                                      \
-    if (p_##name == NULL) return fmi2Error;                               \
-    int reported = fmi2OK;                                                \
-    current_status = &reported;                                           \
-    fmi2Status s = p_##name(inst->inner);                                 \
-    current_status = NULL;                                                \
-    if (s == fmi2Fatal) { inst->dead = 1; return fmi2Error; }             \
-    return worst(s, reported);
+#define FORWARD(type, name, ...) FORWARD_CALL(type, name, inst->inner, __VA_ARGS__)
+#define FORWARD0(type, name) FORWARD_CALL(type, name, inst->inner)
 
 EXPORT const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+static void free_instance(Instance *inst) {
+    set_categories(inst, 0, NULL);
+    free(inst->name);
+    free(inst);
+}
 
 EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
                                      fmi2String resources,
                                      const fmi2CallbackFunctions *callbacks,
                                      fmi2Boolean visible, fmi2Boolean loggingOn) {
-    REAL(fmi2Instantiate, fmi2Instantiate)
-    if (p_fmi2Instantiate == NULL) {
-        if (callbacks && callbacks->logger)
-            callbacks->logger(NULL, name, fmi2Error, "logStatusError",
-                              "status shim: cannot load the pythonfmu binary beside it");
+    if (callbacks == NULL) return NULL;
+    if (name == NULL) {
+        shim_log(callbacks, "", fmi2Error, "fmi2Instantiate: no instanceName was given");
         return NULL;
     }
-    if (callbacks == NULL) return NULL;
+    if (type != fmi2CoSimulation) {
+        shim_log(callbacks, name, fmi2Error,
+                 "fmi2Instantiate: fmuType %d refused: this FMU supports Co-Simulation only",
+                 (int)type);
+        return NULL;
+    }
+    char folder[PATH_CAP], why[PATH_CAP + 256];
+    if (resource_folder(resources, folder, sizeof folder, why, sizeof why) != 0) {
+        shim_log(callbacks, name, fmi2Error, "fmi2Instantiate: resource location '%.1024s' "
+                 "cannot be used: %s", resources ? resources : "(null)", why);
+        return NULL;
+    }
+    if (check_guid(folder, guid, why, sizeof why) != 0) {
+        shim_log(callbacks, name, fmi2Error, "fmi2Instantiate: %s", why);
+        return NULL;
+    }
+    REAL(fmi2Instantiate, fmi2Instantiate)
+    if (p_fmi2Instantiate == NULL) {
+        shim_log(callbacks, name, fmi2Error,
+                 "fmi2Instantiate: status shim: cannot load the pythonfmu binary beside it");
+        return NULL;
+    }
     Instance *inst = (Instance *)calloc(1, sizeof(Instance));
     if (inst == NULL) return NULL;
+    inst->name = strdup(name);
     inst->logging_on = loggingOn;
     inst->host = *callbacks;
     inst->to_pythonfmu = *callbacks;
     inst->to_pythonfmu.logger = filter_log;
     inst->to_pythonfmu.componentEnvironment = inst;
-    inst->inner = p_fmi2Instantiate(name, type, guid, resources, &inst->to_pythonfmu, visible,
+    char location[PATH_CAP + 8];
+    snprintf(location, sizeof location, "file://%s", folder); /* pythonfmu strips "file://" */
+    inst->in_call = 1;
+    inst->inner = p_fmi2Instantiate(name, type, guid, location, &inst->to_pythonfmu, visible,
                                     fmi2True);
+    inst->in_call = 0;
     if (inst->inner == NULL) {
-        free(inst);
+        free_instance(inst);
         return NULL;
     }
     return inst;
@@ -164,14 +235,18 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
         REAL(fmi2FreeInstance, fmi2FreeInstance)
         if (p_fmi2FreeInstance) p_fmi2FreeInstance(inst->inner);
     }
-    free(inst);
+    free_instance(inst);
 }
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
                                       const fmi2String cats[]) {
-    if (c != NULL) ((Instance *)c)->logging_on = on;
-    fmi2Boolean always = fmi2True; /* pythonfmu keeps logging; filter_log applies `on` */
-    FORWARD(fmi2SetDebugLogging, fmi2SetDebugLogging, always, n, cats)
+    if (c != NULL) {
+        ((Instance *)c)->logging_on = on;
+        set_categories((Instance *)c, n, cats);
+    }
+    /* pythonfmu logs everything, so the slave's statuses reach filter_log, which applies these */
+    fmi2Boolean always = fmi2True;
+    FORWARD(fmi2SetDebugLogging, fmi2SetDebugLogging, always, 0, NULL)
 }
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol,
                                       fmi2Real start, fmi2Boolean stopDefined, fmi2Real stop) {
@@ -228,16 +303,78 @@ EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
 EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
     FORWARD(fmi2FreeFMUstate, fmi2FreeFMUstate, state)
 }
-EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
+/* A serialized FMU state: an 8-byte magic, the length of pythonfmu's serialized bytes (8 bytes,
+ * little-endian) and their CRC-32 (4 bytes, little-endian), then those bytes. */
+#define STATE_MAGIC "ehss-st1"
+#define STATE_HEADER 20
+
+static void put_le(unsigned char *p, uint64_t v, int n) {
+    for (int i = 0; i < n; i++) p[i] = (unsigned char)(v >> (8 * i));
+}
+static uint64_t get_le(const unsigned char *p, int n) {
+    uint64_t v = 0;
+    for (int i = n - 1; i >= 0; i--) v = (v << 8) | p[i];
+    return v;
+}
+
+static fmi2Status inner_state_size(fmi2Component c, fmi2FMUstate state, size_t *size) {
     FORWARD(fmi2SerializedFMUstateSize, fmi2SerializedFMUstateSize, state, size)
 }
-EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[],
-                                        size_t size) {
+static fmi2Status inner_serialize(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[],
+                                  size_t size) {
     FORWARD(fmi2SerializeFMUstate, fmi2SerializeFMUstate, state, bytes, size)
 }
+static fmi2Status inner_deserialize(fmi2Component c, const fmi2Byte bytes[], size_t size,
+                                    fmi2FMUstate *state) {
+    FORWARD(fmi2DeSerializeFMUstate, fmi2DeSerializeFMUstate, bytes, size, state)
+}
+
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
+    if (size == NULL) return fmi2Error;
+    fmi2Status s = inner_state_size(c, state, size);
+    if (s <= fmi2Warning) *size += STATE_HEADER;
+    return s;
+}
+
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[],
+                                        size_t size) {
+    Instance *inst = (Instance *)c;
+    size_t inner = 0;
+    fmi2Status s = inner_state_size(c, state, &inner);
+    if (s > fmi2Warning) return s;
+    if (bytes == NULL || size < inner + STATE_HEADER) {
+        shim_log(&inst->host, inst->name, fmi2Error,
+                 "fmi2SerializeFMUstate: the buffer of %zu bytes is smaller than the state "
+                 "(%zu bytes, as fmi2SerializedFMUstateSize says)", size, inner + STATE_HEADER);
+        return fmi2Error;
+    }
+    unsigned char *out = (unsigned char *)bytes;
+    fmi2Status t = inner_serialize(c, state, bytes + STATE_HEADER, inner);
+    if (t > fmi2Warning) return t;
+    memcpy(out, STATE_MAGIC, 8);
+    put_le(out + 8, inner, 8);
+    put_le(out + 16, crc32_of(out + STATE_HEADER, inner), 4);
+    return worst(s, t);
+}
+
 EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
                                           fmi2FMUstate *state) {
-    FORWARD(fmi2DeSerializeFMUstate, fmi2DeSerializeFMUstate, bytes, size, state)
+    Instance *inst = (Instance *)c;
+    if (inst == NULL || inst->dead) return fmi2Error;
+    const unsigned char *in = (const unsigned char *)bytes;
+    const char *why = NULL;
+    uint64_t inner = 0;
+    if (in == NULL || size < STATE_HEADER || memcmp(in, STATE_MAGIC, 8) != 0)
+        why = "it is not a serialized state of this FMU (no ehss-st1 header)";
+    else if ((inner = get_le(in + 8, 8)) > size - STATE_HEADER)
+        why = "it is shorter than its header says (truncated)";
+    else if (get_le(in + 16, 4) != crc32_of(in + STATE_HEADER, (size_t)inner))
+        why = "its CRC-32 does not match its content (corrupted)";
+    if (why != NULL) {
+        shim_log(&inst->host, inst->name, fmi2Error, "fmi2DeSerializeFMUstate: refused: %s", why);
+        return fmi2Error;
+    }
+    return inner_deserialize(c, bytes + STATE_HEADER, (size_t)inner, state);
 }
 EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
                                                size_t nu, const fmi2ValueReference z[],
