@@ -124,6 +124,7 @@ class TableSlave(Fmi2Slave):
         self._phase = "instantiated"
         self._rejected: dict[str, str] = {}  # parameter -> why its last setting was refused
         self._next_ns: int | None = None
+        self._stop_ns: int | None = None  # a defined stopTime: no step may end after it
         self.core: Any = None
 
     @property
@@ -178,7 +179,10 @@ class TableSlave(Fmi2Slave):
                 raise FmuError("fmi2SetupExperiment is only allowed before initialization")
             if not math.isfinite(start_time):
                 raise FmuError(f"startTime = {start_time!r} is not finite")
+            if stop_time is not None and not stop_time >= start_time:
+                raise FmuError(f"stopTime = {stop_time!r} s is before startTime = {start_time!r} s")
             self._next_ns = round(start_time * _NS)
+            self._stop_ns = round(stop_time * _NS) if stop_time is not None else None
 
         self._guarded("fmi2SetupExperiment", run)
 
@@ -218,6 +222,7 @@ class TableSlave(Fmi2Slave):
                 self._phase == "initialized"
                 and start_ns == self._next_ns
                 and 0.0 < step_size < math.inf
+                and (self._stop_ns is None or current_time + step_size <= self._stop_ns / _NS)
             ):
                 end_ns = round((current_time + step_size) * _NS)
                 t0 = start_ns / _NS
@@ -249,16 +254,26 @@ class TableSlave(Fmi2Slave):
                 f"currentCommunicationPoint = {current_time!r} s is not the end of the "
                 f"last step ({self._next_ns / _NS!r} s)"
             )
+        end_ns = round((current_time + step_size) * _NS)
+        if self._stop_ns is not None and end_ns > self._stop_ns:
+            raise FmuError(
+                f"the step to {current_time + step_size!r} s ends after the stopTime "
+                f"{self._stop_ns / _NS!r} s given to fmi2SetupExperiment"
+            )
         self._check_inputs()
         t0 = snap(current_time)
-        end_ns = round((current_time + step_size) * _NS)
         self.advance(t0, end_ns / _NS - t0)
         self._next_ns = end_ns
         self.publish()
         return True
 
     def terminate(self) -> None:
-        self._phase = "terminated"
+        def run() -> None:
+            if self._phase == "terminated":
+                raise FmuError("fmi2Terminate called twice (Illegal call sequence)")
+            self._phase = "terminated"
+
+        self._guarded("fmi2Terminate", run)
 
     def _check_inputs(self) -> None:
         for s in self.INPUTS:
@@ -278,7 +293,7 @@ class TableSlave(Fmi2Slave):
         # The hot path: inputs within their range (a NaN fails the comparison).
         inputs = self._input_by_vr
         try:
-            fast = True
+            fast = self._phase != "terminated"
             for vr, value in zip(vrs, values, strict=True):
                 entry = inputs.get(vr)
                 if entry is None or not entry[1] <= value <= entry[2]:
@@ -296,6 +311,8 @@ class TableSlave(Fmi2Slave):
         self._guarded("fmi2SetInteger", lambda: self._set(vrs, values, Integer))
 
     def _set(self, vrs: list[int], values: list[Any], kind: type) -> None:
+        if self._phase == "terminated":
+            raise FmuError("a variable set after fmi2Terminate (Illegal call sequence)")
         for vr, value in zip(vrs, values, strict=True):
             var = self.vars.get(vr)
             if not isinstance(var, kind):

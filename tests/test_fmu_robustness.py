@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gc
 import math
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -247,12 +248,20 @@ def test_serialized_state_continues_in_a_fresh_instance(fmu_dir: Path, slave: ty
         assert np.array_equal(np.array(run(fresh, slave, 300, 600)), np.array(expected))
 
 
-def test_a_corrupt_serialized_state_is_refused(fmu_dir: Path) -> None:
+def _framed(payload: bytes) -> bytes:
+    """A serialized state as the status shim frames it: magic, length, CRC-32, payload."""
+    header = b"ehss-st1" + len(payload).to_bytes(8, "little")
+    return header + zlib.crc32(payload).to_bytes(4, "little") + payload
+
+
+def test_a_hostile_serialized_state_is_refused(fmu_dir: Path) -> None:
+    hostile = b'{"format": "ehss-state-1", "state": {"__obj": "os:system"}}'
     with instance(fmu_path(fmu_dir, EhssPlantSlave)) as fmu:
         fmu.initialize()
-        state = fmu.fmu.deSerializeFMUstate(
-            b'{"format": "ehss-state-1", "state": {"__obj": "os:system"}}'
-        )
+        with pytest.raises(FMICallException, match="status 3"):
+            fmu.fmu.deSerializeFMUstate(hostile)  # not framed by the shim
+        assert any("no ehss-st1 header" in m for m in errors_of(fmu))
+        state = fmu.fmu.deSerializeFMUstate(_framed(hostile))  # intact, but names os.system
         with pytest.raises(FMICallException, match="status 3"):
             fmu.fmu.setFMUstate(state)
         assert any("invalid FMU state" in m for m in errors_of(fmu))
