@@ -10,7 +10,7 @@ from ctypes import byref
 from pathlib import Path
 from typing import Any
 
-from fmpy import calloc, extract, free, read_model_description
+from fmpy import calloc, free, read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -20,17 +20,19 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
-_UNPACKED: dict[tuple[str, float], tuple[Any, str]] = {}
+from ehss.fmu_cache import extracted
+
+_DESCRIPTIONS: dict[str, Any] = {}  # extraction folder -> model description
 
 
 def unpacked(path: Path | str) -> tuple[Any, str]:
-    """The model description and extraction folder of an FMU, extracted once per process (as a
-    host does: pythonfmu's binary cannot be unloaded, so a fresh folder per instance would map
-    a new copy of it each time)."""
-    key = (str(Path(path).resolve()), Path(path).stat().st_mtime)
-    if key not in _UNPACKED:
-        _UNPACKED[key] = (read_model_description(str(path)), extract(str(path)))
-    return _UNPACKED[key]
+    """The model description and extraction folder of an FMU, extracted once per process for
+    its content (``ehss.fmu_cache``), as a host does: pythonfmu's binary cannot be unloaded,
+    so a fresh folder per instance would map a new copy of it each time."""
+    folder = str(extracted(Path(path)))
+    if folder not in _DESCRIPTIONS:
+        _DESCRIPTIONS[folder] = read_model_description(folder)
+    return _DESCRIPTIONS[folder], folder
 
 
 _SINKS: dict[int, Callable[[int, str], None]] = {}  # componentEnvironment key -> its sink

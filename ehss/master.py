@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 import signal
 import sys
-import tempfile
 import threading
 import time
 from collections import deque
@@ -42,7 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from ehss.ssp import System, check_fmus, open_ssp, safe_extract
+from ehss.fmu_cache import extracted
+from ehss.ssp import System, check_fmus, open_ssp
 
 DEFAULT_STEP = 1e-3
 ORDERS = ("gs", "jacobi")
@@ -237,21 +237,16 @@ def _default_record(instances: Sequence[_Instance]) -> list[str]:
 
 @contextmanager
 def _instances(system: System, descriptions: Mapping[str, Any]) -> Iterator[list[_Instance]]:
-    """Every component instantiated (each FMU file extracted once), freed on exit."""
+    """Every component instantiated, freed on exit. Each distinct FMU is extracted once per
+    process and reused by later runs (``ehss.fmu_cache``): its binary is loaded once."""
     with ExitStack() as stack:
-        tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="ehss_fmus_")))
         unzipped: dict[Path, str] = {}
         instances: list[_Instance] = []
         stack.callback(lambda: [inst.close() for inst in reversed(instances)])
         for comp in system.components:
             fmu = system.fmu_path(comp.name).resolve()
             if fmu not in unzipped:
-                folder = tmp / f"{len(unzipped)}_{fmu.stem}"
-                if fmu.is_dir():
-                    unzipped[fmu] = str(fmu)
-                else:
-                    safe_extract(fmu, folder)
-                    unzipped[fmu] = str(folder)
+                unzipped[fmu] = str(fmu if fmu.is_dir() else extracted(fmu))
             try:
                 instances.append(_Instance(comp.name, descriptions[comp.name], unzipped[fmu]))
             except Exception as err:

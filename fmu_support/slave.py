@@ -28,11 +28,6 @@ from fmu_support.timegrid import snap
 
 _NS = 1_000_000_000
 
-# pythonfmu's binary (findClass) releases a borrowed reference to the entry module's globals at
-# every fmi2Instantiate; without one reference added per instance the dict is freed after a
-# few instantiations and the next one crashes the host. Each instance adds the reference back.
-_KEEPALIVE: list[Any] = []
-
 
 @dataclass(frozen=True)
 class Signal:
@@ -50,6 +45,13 @@ class FmuError(Exception):
     """A condition that makes the current FMI call return fmi2Error, with its message."""
 
 
+def _drop_repeated_path(folder: str | None) -> None:
+    """pythonfmu's binary puts the resources folder at the front of ``sys.path`` at every
+    instantiation: keep one entry per folder, so the list does not grow by one per instance."""
+    if folder and sys.path.count(folder) > 1:
+        sys.path.remove(folder)  # the first occurrence: the one just put in front
+
+
 class TableSlave(Fmi2Slave):
     """A co-simulation slave over a numerical core, its variables declared by tables."""
 
@@ -61,9 +63,7 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        entry_module = sys.modules.get(type(self).__module__)
-        if entry_module is not None:
-            _KEEPALIVE.append(vars(entry_module))
+        _drop_repeated_path(self.resources)
         self.modelName = self.MODEL_IDENTIFIER or type(self).__name__
         self.author = "ehss-cosim"
         self.license = "MIT"
