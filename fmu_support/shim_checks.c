@@ -15,6 +15,7 @@
 
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
@@ -155,13 +156,19 @@ int check_guid(const char *resources, const char *guid, char *why, size_t why_ca
     snprintf(file, sizeof file, "%.*s/modelDescription.xml", parent, resources);
     FILE *f = fopen(file, "r");
     if (f == NULL) FAIL("cannot check the fmuGUID: %s cannot be read", file);
-    static __thread char xml[65536]; /* the root element's attributes come first */
-    size_t n = fread(xml, 1, sizeof xml - 1, f);
+    enum { HEAD = 65536 }; /* the root element and its attributes come first */
+    char *xml = (char *)malloc(HEAD);
+    if (xml == NULL) {
+        fclose(f);
+        FAIL("cannot check the fmuGUID: out of memory");
+    }
+    size_t n = fread(xml, 1, HEAD - 1, f);
     fclose(f);
     xml[n] = '\0';
     char expected[128];
-    if (guid_attribute(xml, expected, sizeof expected) != 0)
-        FAIL("cannot check the fmuGUID: %s has no guid attribute", file);
+    int found = guid_attribute(xml, expected, sizeof expected);
+    free(xml);
+    if (found != 0) FAIL("cannot check the fmuGUID: %s has no guid attribute", file);
     if (strcmp(expected, guid) != 0)
         FAIL("fmuGUID '%.100s' is not this FMU's GUID '%s' (a modelDescription.xml of another "
              "FMU or build)", guid, expected);

@@ -182,7 +182,8 @@ class TableSlave(Fmi2Slave):
             if stop_time is not None and not stop_time >= start_time:
                 raise FmuError(f"stopTime = {stop_time!r} s is before startTime = {start_time!r} s")
             self._next_ns = round(start_time * _NS)
-            self._stop_ns = round(stop_time * _NS) if stop_time is not None else None
+            finite_stop = stop_time is not None and stop_time < math.inf
+            self._stop_ns = round(stop_time * _NS) if finite_stop else None
 
         self._guarded("fmi2SetupExperiment", run)
 
