@@ -19,6 +19,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree
 
 import fmpy
 from pythonfmu.builder import FmuBuilder
@@ -137,12 +138,21 @@ def _entry_script(spec: FmuSpec, folder: Path, bundle_name: str) -> Path:
     return script
 
 
+GUID_FILE = "resources/guid.txt"  # what the shim checks fmuGUID against (shim_checks.c)
+
+
 def _swap_in_shim(fmu: Path, spec: FmuSpec, shim: Path) -> None:
-    """Rewrite the FMU zip with the shim as the Linux binary, pythonfmu's beside it."""
+    """Rewrite the FMU zip with the shim as the Linux binary, pythonfmu's beside it, and the
+    model description's GUID as ``resources/guid.txt``: hosts extract the resources and the
+    binaries, not always the model description (fmpy's ``simulate_fmu`` does not)."""
     ident = spec.model_identifier
     binary = f"binaries/linux64/{ident}.so"
     tmp = fmu.with_suffix(".tmp")
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        guid = ElementTree.fromstring(src.read("modelDescription.xml")).get("guid")
+        if not guid:
+            raise BuildError(f"{fmu.name}: the model description has no GUID")
+        dst.writestr(GUID_FILE, guid + "\n")
         for item in src.infolist():
             data = src.read(item.filename)
             if item.filename == binary:

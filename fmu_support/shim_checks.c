@@ -15,7 +15,6 @@
 
 #include <errno.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
@@ -126,51 +125,19 @@ int resource_folder(const char *uri, char *path, size_t cap, char *why, size_t w
     return 0;
 }
 
-/* The value of the guid attribute of the fmiModelDescription element in `xml`. */
-static int guid_attribute(const char *xml, char *out, size_t cap) {
-    const char *tag = strstr(xml, "<fmiModelDescription");
-    if (tag == NULL) return -1;
-    const char *end = strchr(tag, '>');
-    for (const char *a = tag; (a = strstr(a, "guid")) != NULL && (!end || a < end); a += 4) {
-        if (a[-1] != ' ' && a[-1] != '\t' && a[-1] != '\n' && a[-1] != '\r') continue;
-        const char *q = a + 4;
-        while (*q == ' ' || *q == '\t' || *q == '\n' || *q == '\r') q++;
-        if (*q++ != '=') continue;
-        while (*q == ' ' || *q == '\t' || *q == '\n' || *q == '\r') q++;
-        char quote = *q++;
-        if (quote != '"' && quote != '\'') return -1;
-        const char *close = strchr(q, quote);
-        if (close == NULL || (size_t)(close - q) >= cap) return -1;
-        memcpy(out, q, (size_t)(close - q));
-        out[close - q] = '\0';
-        return 0;
-    }
-    return -1;
-}
-
 int check_guid(const char *resources, const char *guid, char *why, size_t why_cap) {
     if (guid == NULL) FAIL("no fmuGUID was given");
     char file[4352];
-    const char *slash = strrchr(resources, '/');
-    int parent = slash == NULL ? 0 : (int)(slash - resources);
-    snprintf(file, sizeof file, "%.*s/modelDescription.xml", parent, resources);
+    snprintf(file, sizeof file, "%s/guid.txt", resources);
     FILE *f = fopen(file, "r");
     if (f == NULL) FAIL("cannot check the fmuGUID: %s cannot be read", file);
-    enum { HEAD = 65536 }; /* the root element and its attributes come first */
-    char *xml = (char *)malloc(HEAD);
-    if (xml == NULL) {
-        fclose(f);
-        FAIL("cannot check the fmuGUID: out of memory");
-    }
-    size_t n = fread(xml, 1, HEAD - 1, f);
+    char expected[128] = "";
+    int got = fgets(expected, sizeof expected, f) != NULL;
     fclose(f);
-    xml[n] = '\0';
-    char expected[128];
-    int found = guid_attribute(xml, expected, sizeof expected);
-    free(xml);
-    if (found != 0) FAIL("cannot check the fmuGUID: %s has no guid attribute", file);
+    expected[strcspn(expected, "\r\n")] = '\0';
+    if (!got || expected[0] == '\0') FAIL("cannot check the fmuGUID: %s is empty", file);
     if (strcmp(expected, guid) != 0)
-        FAIL("fmuGUID '%.100s' is not this FMU's GUID '%s' (a modelDescription.xml of another "
+        FAIL("fmuGUID '%.100s' is not this FMU's GUID '%s' (the model description of another "
              "FMU or build)", guid, expected);
     return 0;
 }

@@ -12,7 +12,8 @@
  * slavemodule.txt and the module it names. */
 int resource_folder(const char *uri, char *path, size_t cap, char *why, size_t why_cap);
 
-/* The GUID in the modelDescription.xml beside the resources folder `resources` equals `guid`. */
+/* `guid` is the FMU's GUID, as `ehss build` wrote it into `resources`/guid.txt from the model
+ * description (hosts do not always extract modelDescription.xml). */
 int check_guid(const char *resources, const char *guid, char *why, size_t why_cap);
 
 /* CRC-32 (IEEE 802.3, as zlib's crc32) of `n` bytes. */

@@ -14,8 +14,8 @@
  *
  * Before pythonfmu sees them, fmi2Instantiate checks what pythonfmu would crash on or ignore:
  * the resource location (every file URI form FMI 2.0 allows, decoded; anything else refused
- * with a message), the fmuGUID against the modelDescription.xml beside the resources folder,
- * and the fmuType (Co-Simulation only). Serialized FMU states carry a header with their length
+ * with a message), the fmuGUID against the model description's GUID (resources/guid.txt,
+ * written by ehss build), and the fmuType (Co-Simulation only). Serialized FMU states carry a header with their length
  * and a CRC-32, so a truncated or corrupted state is refused by fmi2DeSerializeFMUstate.
  *
  * Logging: warnings and errors reach the host's logger whether or not it switched logging on

@@ -189,3 +189,17 @@ def test_statuses_reach_the_calling_shim_when_the_resources_are_another_extracti
     assert run.returncode == 0, run.stderr[-2000:]
     assert run["statuses"] == {"setup": OK, "nan": ERROR}, run.messages()
     assert "theta" in run.messages()
+
+
+def test_the_guid_is_checked_where_only_resources_and_binaries_are_extracted(
+    fmu_dir: Path,
+) -> None:
+    """fmpy's simulate_fmu extracts no modelDescription.xml: the GUID is in the resources."""
+    script = """
+import fmpy
+result = fmpy.simulate_fmu(sys.argv[1], stop_time=0.005, step_size=1e-3)
+done(rows=len(result))
+"""
+    run = probe(script, fmu_dir / "PidController.fmu")
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run["rows"] == 6
