@@ -187,8 +187,8 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     }
     if (type != fmi2CoSimulation) {
         shim_log(callbacks, name, fmi2Error,
-                 "fmi2Instantiate: fmuType %d refused: this FMU supports Co-Simulation only",
-                 (int)type);
+                 "fmi2Instantiate: fmuType %s refused: this FMU supports Co-Simulation only",
+                 type == fmi2ModelExchange ? "fmi2ModelExchange" : "(unknown)");
         return NULL;
     }
     char folder[PATH_CAP], why[PATH_CAP + 256];
