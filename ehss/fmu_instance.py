@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from ctypes import byref
 from pathlib import Path
 from typing import Any
 
 from fmpy import calloc, free, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -109,7 +110,8 @@ class Instance:
 
     def close(self) -> None:
         try:
-            self.fmu.terminate()
+            with suppress(FMICallException):  # terminated already (a second one is an error)
+                self.fmu.terminate()
         finally:
             self.fmu.freeInstance()
             release_logging(self._callbacks)
