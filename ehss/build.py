@@ -24,6 +24,8 @@ from xml.etree import ElementTree
 import fmpy
 from pythonfmu.builder import FmuBuilder
 
+from ehss.atomic import atomic_path
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -147,8 +149,11 @@ def _swap_in_shim(fmu: Path, spec: FmuSpec, shim: Path) -> None:
     binaries, not always the model description (fmpy's ``simulate_fmu`` does not)."""
     ident = spec.model_identifier
     binary = f"binaries/linux64/{ident}.so"
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+    with (
+        atomic_path(fmu) as tmp,  # the permissions a new file gets (0644), not a temp file's
+        zipfile.ZipFile(fmu) as src,
+        zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst,
+    ):
         guid = ElementTree.fromstring(src.read("modelDescription.xml")).get("guid")
         if not guid:
             raise BuildError(f"{fmu.name}: the model description has no GUID")
@@ -160,7 +165,6 @@ def _swap_in_shim(fmu: Path, spec: FmuSpec, shim: Path) -> None:
                 dst.write(shim, binary)
             else:
                 dst.writestr(item, data)
-    tmp.replace(fmu)
 
 
 def build_fmu(spec: FmuSpec, dest: Path, shim: Path) -> Path:

@@ -77,16 +77,42 @@ static int category_on(const Instance *inst, fmi2String category) {
     return 0;
 }
 
+/* A KeyboardInterrupt that the slave caught (it must not reach pythonfmu, which would make it
+ * fmi2Fatal) is raised again in the host: the slave logs it in the category INTERRUPT_CATEGORY
+ * during the call, and the shim sets Python's interrupt flag once the call has returned, so the
+ * next Python code to run, the host's own after this FMI call, sees it. Setting it from Python
+ * would raise it at once, in the slave's own code. A host without a Python interpreter in the
+ * process has nothing to tell. */
+#define INTERRUPT_CATEGORY "ehssKeyboardInterrupt"
+static __thread int interrupt_reported = 0;
+
+typedef void SetInterruptFn(void);
+
+static void pass_on_interrupt(void) {
+    if (!interrupt_reported) return;
+    interrupt_reported = 0;
+    SetInterruptFn *set_interrupt = (SetInterruptFn *)dlsym(RTLD_DEFAULT, "PyErr_SetInterrupt");
+    if (set_interrupt != NULL) set_interrupt();
+}
+
 static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                        fmi2String category, fmi2String message, ...) {
     Instance *inst = (Instance *)env;
-    if (inst == NULL) return;
-    if (inst->in_call && (int)status > inst->reported) inst->reported = (int)status;
-    if (status < fmi2Warning && !(inst->logging_on && category_on(inst, category))) return;
+    char text[4096];
     va_list args;
     va_start(args, message);
-    vlog_to(&inst->host, name, status, category, message, args);
+    vsnprintf(text, sizeof text, message ? message : "", args);
     va_end(args);
+    if (category != NULL && strcmp(category, INTERRUPT_CATEGORY) == 0) interrupt_reported = 1;
+    /* a KeyboardInterrupt that reached pythonfmu (at the entry of a Python method, before the
+     * slave's own handler is active) is fmi2Fatal there: the instance dies, the interrupt is
+     * still passed on */
+    if (status == fmi2Fatal && strstr(text, "KeyboardInterrupt") != NULL) interrupt_reported = 1;
+    if (inst == NULL) return;
+    if (inst->in_call && (int)status > inst->reported) inst->reported = (int)status;
+    if (inst->host.logger == NULL) return;
+    if (status < fmi2Warning && !(inst->logging_on && category_on(inst, category))) return;
+    inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
 }
 
 static void set_categories(Instance *inst, size_t n, const fmi2String cats[]) {
@@ -161,6 +187,7 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
     inst->in_call = 1;                                                    \
     fmi2Status s = p_##name(__VA_ARGS__);                                 \
     inst->in_call = 0;                                                    \
+    pass_on_interrupt();                                                  \
     if (s == fmi2Fatal) { inst->dead = 1; return fmi2Error; }             \
     return worst(s, inst->reported);
 
@@ -221,6 +248,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     inst->inner = p_fmi2Instantiate(name, type, guid, location, &inst->to_pythonfmu, visible,
                                     fmi2True);
     inst->in_call = 0;
+    pass_on_interrupt();
     if (inst->inner == NULL) {
         free_instance(inst);
         return NULL;
