@@ -40,6 +40,17 @@ def _remove(pid: int, folder: Path) -> None:
         shutil.rmtree(folder, ignore_errors=True)
 
 
+def discard() -> None:
+    """Remove this process's extractions now: for a process about to leave with ``os._exit``,
+    which runs no exit handler (a pool worker whose sweep died)."""
+    global _ROOT
+    with _LOCK:
+        if _ROOT is not None:
+            _remove(*_ROOT)
+        _ROOT = None
+        _FOLDERS.clear()
+
+
 def _root() -> Path:
     global _ROOT
     if _ROOT is None or _ROOT[0] != os.getpid():

@@ -42,8 +42,9 @@ from contextlib import closing
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
+from ehss import fmu_cache
 from ehss.atomic import atomic_path
 from ehss.master import SimulationError, SimulationInterrupted, simulate_ssp
 from ehss.metrics import tracking_metrics
@@ -453,6 +454,13 @@ _WORKER = {"busy": False, "stop": False}  # a pool worker's state (see _worker_s
 _WORKER_LOCK = threading.Lock()
 
 
+def _exit_worker() -> NoReturn:
+    """Leave the worker process now, its extracted FMUs removed (``os._exit`` runs no exit
+    handler)."""
+    fmu_cache.discard()
+    os._exit(1)
+
+
 def _worker_start(parent: int) -> None:
     """Initializer of a pool worker. Ctrl-C is left to the parent, which stops the sweep
     between samples. A thread watches for the parent's death (a SIGKILLed sweep never sends
@@ -469,7 +477,7 @@ def _watch_parent(parent: int) -> None:
     with _WORKER_LOCK:
         _WORKER["stop"] = True
         if not _WORKER["busy"]:
-            os._exit(1)
+            _exit_worker()
     os.kill(os.getpid(), signal.SIGINT)  # the master ends the run after its current step
 
 
@@ -477,7 +485,7 @@ def _pooled(ssp: Path, task: Task) -> dict[str, Any]:
     """``run_sample`` in a pool worker; the worker exits after it when told to stop."""
     with _WORKER_LOCK:
         if _WORKER["stop"]:
-            os._exit(1)
+            _exit_worker()
         _WORKER["busy"] = True
     try:
         return run_sample(ssp, task)
@@ -485,7 +493,7 @@ def _pooled(ssp: Path, task: Task) -> dict[str, Any]:
         with _WORKER_LOCK:
             _WORKER["busy"] = False
             if _WORKER["stop"]:
-                os._exit(1)
+                _exit_worker()
 
 
 def _local(tasks: Sequence[Task], packages: Mapping[str, Path], workers: int) -> Iterator[dict]:

@@ -57,6 +57,6 @@ def test_memory_and_mappings_stay_flat_over_50_runs_in_one_process(packages: Pat
     (rss10, maps10), (rss50, maps50) = rows["10"], rows["50"]
     # over runs 10-50, before: +1040 mappings and +27 MB; now no mapping more than a few
     # allocator arenas could add, and a tenth of the memory per run at most (measured: 0
-    # mappings, about 2.4 kB per run, strings that pythonfmu's binary leaks at instantiation)
+    # mappings, a few kB per run, strings that pythonfmu's binary leaks at instantiation)
     assert maps50 - maps10 <= 4 < 0.01 * BEFORE_MAPS_PER_RUN * 40
     assert (rss50 - rss10) / 40 <= 0.1 * BEFORE_KB_PER_RUN
