@@ -6,19 +6,16 @@ and FMU state that includes the core's hidden numpy state.
 A slave subclasses ``TableSlave``, sets PARAMETERS / INPUTS / OUTPUTS, and implements
 ``make_core(params)``, ``advance(t, h)`` and ``publish()``. It never raises into pythonfmu: a
 Python exception there is fmi2Fatal and frees the instance, so every entry point catches, logs
-the error and reports fmi2Error through the status shim (fmu_support/status_shim.c).
+the error with fmi2Error, which the status shim (fmu_support/status_shim.c) returns.
 """
 
 from __future__ import annotations
 
-import ctypes
 import math
 import operator
-import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Slave, Integer, Real
@@ -32,10 +29,9 @@ from fmu_support.timegrid import snap
 
 _NS = 1_000_000_000
 
-# pythonfmu's binary (findClass) releases a borrowed reference to the entry module's globals at
-# every fmi2Instantiate; without one reference added per instance the dict is freed after a
-# few instantiations and the next one crashes the host. Each instance adds the reference back.
-_KEEPALIVE: list[Any] = []
+# The log category of the message that tells the status shim to raise a KeyboardInterrupt that
+# the slave caught again in the host, once the call has returned (fmu_support/status_shim.c).
+INTERRUPT_CATEGORY = "ehssKeyboardInterrupt"
 
 
 @dataclass(frozen=True)
@@ -54,20 +50,11 @@ class FmuError(Exception):
     """A condition that makes the current FMI call return fmi2Error, with its message."""
 
 
-def _shim_function(
-    resources: str | None, model_identifier: str, name: str, argtypes: list[Any]
-) -> Callable[..., None]:
-    """Function ``name`` of this FMU's status shim, or a no-op where there is none."""
-    if not resources or not sys.platform.startswith("linux"):
-        return lambda *args: None
-    path = Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so"
-    try:
-        function = getattr(ctypes.CDLL(os.fspath(path)), name)
-    except (OSError, AttributeError):
-        return lambda *args: None
-    function.argtypes = argtypes
-    function.restype = None
-    return function
+def _drop_repeated_path(folder: str | None) -> None:
+    """pythonfmu's binary puts the resources folder at the front of ``sys.path`` at every
+    instantiation: keep one entry per folder, so the list does not grow by one per instance."""
+    if folder and sys.path.count(folder) > 1:
+        sys.path.remove(folder)  # the first occurrence: the one just put in front
 
 
 class TableSlave(Fmi2Slave):
@@ -81,9 +68,7 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        entry_module = sys.modules.get(type(self).__module__)
-        if entry_module is not None:
-            _KEEPALIVE.append(vars(entry_module))
+        _drop_repeated_path(self.resources)
         self.modelName = self.MODEL_IDENTIFIER or type(self).__name__
         self.author = "ehss-cosim"
         self.license = "MIT"
@@ -91,10 +76,6 @@ class TableSlave(Fmi2Slave):
         self._units: dict[str, str] = {}
         self._ranges: dict[str, tuple[float, float]] = {}
         self._parameter_names = {p.name for p in self.PARAMETERS}
-        shim = (self.resources, self.modelName)
-        self._report = _shim_function(*shim, "ehss_report_status", [ctypes.c_int])
-        # a KeyboardInterrupt caught here is raised again in the host once the call returns
-        self._pass_interrupt = _shim_function(*shim, "ehss_report_interrupt", [])
         for p in self.PARAMETERS:
             kind = Integer if p.integer else Real
             setattr(self, p.name, int(p.default) if p.integer else float(p.default))
@@ -152,6 +133,7 @@ class TableSlave(Fmi2Slave):
         self._phase = "instantiated"
         self._rejected: dict[str, str] = {}  # parameter -> why its last setting was refused
         self._next_ns: int | None = None
+        self._stop_ns: int | None = None  # a defined stopTime: no step may end after it
         self.core: Any = None
 
     @property
@@ -185,9 +167,11 @@ class TableSlave(Fmi2Slave):
 
     # -- errors ----------------------------------------------------------------------------
 
-    def _fail(self, message: str, status: Fmi2Status = Fmi2Status.error) -> None:
-        self.log(message, status)
-        self._report(int(status))
+    def _fail(
+        self, message: str, status: Fmi2Status = Fmi2Status.error, category: str | None = None
+    ) -> None:
+        # the status shim returns the worst status logged during a call
+        self.log(message, status, category)
 
     def _guarded(self, what: str, action: Callable[[], Any], default: Any = None) -> Any:
         if self._failure is not None and what != "fmi2SetFMUstate":
@@ -207,8 +191,7 @@ class TableSlave(Fmi2Slave):
     def _interrupted(self, what: str) -> None:
         """A KeyboardInterrupt inside this call: fmi2Error, and the interrupt is passed on to
         the host (the status shim raises it again once the call has returned)."""
-        self._fail(f"{what}: interrupted (KeyboardInterrupt)")
-        self._pass_interrupt()
+        self._fail(f"{what}: interrupted (KeyboardInterrupt)", category=INTERRUPT_CATEGORY)
 
     def _lose_state(self, err: BaseException, t0: float) -> bool:
         """A step that raised part-way: the core's state is no longer the one before the step,
@@ -226,9 +209,10 @@ class TableSlave(Fmi2Slave):
             f"{self.modelName} failed in the step from t = {t0!r} s: {reason}; its state is "
             "lost (set a stored FMU state, reset or free the instance)"
         )
-        self._fail(f"fmi2DoStep: {self._failure}")
-        if isinstance(err, KeyboardInterrupt):
-            self._pass_interrupt()
+        interrupted = isinstance(err, KeyboardInterrupt)
+        self._fail(
+            f"fmi2DoStep: {self._failure}", category=INTERRUPT_CATEGORY if interrupted else None
+        )
         return False
 
     def _non_finite_output(self) -> str | None:
@@ -247,7 +231,11 @@ class TableSlave(Fmi2Slave):
                 raise FmuError("fmi2SetupExperiment is only allowed before initialization")
             if not math.isfinite(start_time):
                 raise FmuError(f"startTime = {start_time!r} is not finite")
+            if stop_time is not None and not stop_time >= start_time:
+                raise FmuError(f"stopTime = {stop_time!r} s is before startTime = {start_time!r} s")
             self._next_ns = round(start_time * _NS)
+            finite_stop = stop_time is not None and stop_time < math.inf
+            self._stop_ns = round(stop_time * _NS) if finite_stop else None
 
         self._guarded("fmi2SetupExperiment", run)
 
@@ -290,6 +278,7 @@ class TableSlave(Fmi2Slave):
                 self._phase == "initialized"
                 and start_ns == self._next_ns
                 and 0.0 < step_size < math.inf
+                and (self._stop_ns is None or current_time + step_size <= self._stop_ns / _NS)
             )
             if fast:
                 end_ns = round((current_time + step_size) * _NS)
@@ -340,10 +329,19 @@ class TableSlave(Fmi2Slave):
                 f"currentCommunicationPoint = {current_time!r} s is not the end of the "
                 f"last step ({self._next_ns / _NS!r} s)"
             )
+        end_ns = round((current_time + step_size) * _NS)
+        if self._stop_ns is not None and end_ns > self._stop_ns:
+            raise FmuError(
+                f"the step to {current_time + step_size!r} s ends after the stopTime "
+                f"{self._stop_ns / _NS!r} s given to fmi2SetupExperiment"
+            )
         self._check_inputs()
-        return snap(current_time), round((current_time + step_size) * _NS)
+        return snap(current_time), end_ns
 
     def terminate(self) -> None:
+        if self._phase == "terminated":  # (a failed instance may still be terminated)
+            self._fail("fmi2Terminate: called twice (Illegal call sequence)")
+            return
         self._phase = "terminated"
 
     def _check_inputs(self) -> None:
@@ -364,7 +362,7 @@ class TableSlave(Fmi2Slave):
         # The hot path: inputs within their range (a NaN fails the comparison).
         inputs = self._input_by_vr
         try:
-            fast = True
+            fast = self._phase != "terminated"
             for vr, value in zip(vrs, values, strict=True):
                 entry = inputs.get(vr)
                 if entry is None or not entry[1] <= value <= entry[2]:
@@ -385,6 +383,8 @@ class TableSlave(Fmi2Slave):
         self._guarded("fmi2SetInteger", lambda: self._set(vrs, values, Integer))
 
     def _set(self, vrs: list[int], values: list[Any], kind: type) -> None:
+        if self._phase == "terminated":
+            raise FmuError("a variable set after fmi2Terminate (Illegal call sequence)")
         for vr, value in zip(vrs, values, strict=True):
             var = self.vars.get(vr)
             if not isinstance(var, kind):
