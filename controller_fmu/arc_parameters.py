@@ -337,14 +337,25 @@ PLAIN_DIFFERENTIATOR: dict[str, float] = {"diff_known_input": 0} | {
 # (scripts/arc_study.py --plain)
 PLAIN_VELOCITY_FORM: dict[str, float] = PLAIN_DIFFERENTIATOR | {"kappa1": KAPPA1_VELOCITY}
 
-# Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers. It keeps
-# the plain (27): the known input x3 + f1_hat is the d1 observer's model, and the RBF-SMC has no
-# observers (kappa1 matters only to the observers its delay compensation runs beside it).
-RBF_SMC: dict[str, float] = PLAIN_VELOCITY_FORM | {
+# Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers, eta1 =
+# 1500 (docs/deviations.md, "RBF-SMC: eta2, phi and its differentiator (27)"). It keeps the plain
+# (27): the known input x3 + f1_hat is the d1 observer's model, and the RBF-SMC has no observers
+# (kappa1 matters only to the observers its delay compensation runs beside it). Its (27) has its
+# own Lipschitz constant: L bounds theta^(4) of the motion the loop tracks, the fast reference's
+# |x1d^(4)| <= 552 rad/s4 rounded up, with one Livne-Levant step per sample. eta2 is half the
+# reaching gain at which the compensated Jacobi loop starts to chatter; phi = 0 is the printed sgn.
+L_THETA_RBF_SMC = 1e3  # [rad/s4]
+ETA2_RBF_SMC = 2000.0  # [1/s]
+RBF_SMC: dict[str, float] = {
+    "diff_known_input": 0,
+    "kappa1": KAPPA1_VELOCITY,
     "use_dob": 0,
     "eta1": 1500.0,
+    "eta2": ETA2_RBF_SMC,
+    "phi": 0.0,
     "sigma_from_model": 0,
-}
+    "diff_substeps": 1,
+} | {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, L_THETA_RBF_SMC))}
 
 # The first-order observers (37) as printed, with the rest of the final gains: the previous
 # default, kept for comparison (scripts/arc_study.py --first-order)

@@ -309,7 +309,9 @@ def main(argv: list[str] | None = None) -> None:
         "--forgetting", type=float, default=0.999, help="forgetting factor of arx (0.999)"
     )
     parser.add_argument(
-        "--metrics", action="store_true", help="one line per case: M_e, mu_e, sigma_e, chattering"
+        "--metrics",
+        action="store_true",
+        help="one line per case: M_e, mu_e, sigma_e, max |u|, chattering",
     )
     args = parser.parse_args(argv)
     cases = [(s, c_f) for s in ("slow", "fast") for c_f in (0.0, 100.0)]
@@ -345,7 +347,7 @@ def _print_metrics(args: argparse.Namespace, cases: list[tuple[str, float]]) -> 
                     f"{args.controller} {variant:12s} {scenario} c_f={c_f:g}:"
                     f" M_e {m['max_deg']:.4f} mu_e {m['mean_deg']:.4f}"
                     f" sigma_e {m['std_deg']:.4f} deg,"
-                    f" chattering {m['chattering_v']:.4f} V",
+                    f" max|u| {m['max_abs_u']:.2f} V, chattering {m['chattering_v']:.4f} V",
                     flush=True,
                 )
 

@@ -1,9 +1,10 @@
-"""The RBF-SMC's 1 kHz frontier: M_e against the chattering index over eta2 x L x sub-steps.
+"""The RBF-SMC's 1 kHz frontier: M_e against the chattering index over eta2, L, sub-steps, phi.
 
 The law is the paper's (Section 5.1 item 2: the ARC core without observers, the printed lambda,
 k, eta1 = 1500 and networks); the grid varies what the paper leaves to the sampled loop: the
 proportional reaching gain eta2 of (43), the Lipschitz constant L of the differentiator (27)
-(gains ``levant_gains(3, L)``) and its internal sub-steps per sample. Each line is one grid point
+(gains ``levant_gains(3, L)``), its internal sub-steps per sample and the boundary layer phi of
+the switching term (0: the printed sgn). Each line is one grid point
 over the four cases (slow/fast x c_f = 0/100): M_e [deg] per case, the largest mu_e, the largest
 chattering index [V] and max |u| [V]; ``met`` marks the points within issue 17's targets (slow
 M_e <= 0.8 deg, fast <= 0.9 deg, chattering <= 0.02 V). ``--order jacobi`` runs the loop with one
@@ -40,11 +41,13 @@ CHATTER_LIMIT_V = 0.02
 
 
 class Point(NamedTuple):
-    """One grid point: the reaching gain, (27)'s Lipschitz constant and sub-steps."""
+    """One grid point: the reaching gain, (27)'s Lipschitz constant and sub-steps, the boundary
+    layer."""
 
     eta2: float
     l_theta: float
     substeps: int
+    phi: float
 
 
 class Job(NamedTuple):
@@ -73,7 +76,7 @@ class Compensated:
 def gains(point: Point) -> dict[str, float]:
     """The RBF-SMC overrides of one grid point."""
     zeta = levant_gains(3, point.l_theta)
-    out = {"eta2": point.eta2, "diff_substeps": point.substeps}
+    out = {"eta2": point.eta2, "diff_substeps": point.substeps, "phi": point.phi}
     return out | {f"zeta{i + 1}": g for i, g in enumerate(zeta)}
 
 
@@ -98,7 +101,7 @@ def line(point: Point, metrics: list[dict[str, float]]) -> str:
         m <= TARGET_DEG[s] for m, (s, _) in zip(m_e, CASES, strict=True)
     )
     return (
-        f"| {point.eta2:g} | {point.l_theta:g} | {point.substeps} | "
+        f"| {point.eta2:g} | {point.l_theta:g} | {point.substeps} | {point.phi:g} | "
         + " / ".join(f"{x:.3f}" for x in m_e)
         + f" | {max(m['mean_deg'] for m in metrics):.3f} | {chatter:.4f}"
         + f" | {max(m['max_abs_u'] for m in metrics):.2f} | {'met' if met else ''} |"
@@ -119,6 +122,14 @@ def main(argv: list[str] | None = None) -> None:
         help="Lipschitz constants L of (27) [rad/s4]",
     )
     parser.add_argument("--substeps", type=int, nargs="+", default=[1, 10, 50])
+    parser.add_argument(
+        "--phi",
+        type=float,
+        nargs="+",
+        default=[RbfSmcController().params["phi"]],
+        help="boundary layers of sat(sigma/phi) [rad/s2]; 0 is the printed sgn (default: the "
+        "preset's)",
+    )
     parser.add_argument("--order", choices=("gs", "jacobi"), default="gs")
     parser.add_argument("--delay-compensation", type=int, choices=(0, 1, 2), default=0)
     parser.add_argument(
@@ -140,13 +151,13 @@ def main(argv: list[str] | None = None) -> None:
         f"{args.delay_compensation}" + (f", plant {dict(plant)}" if plant else "")
     )
     print(
-        "| eta2 [1/s] | L [rad/s4] | sub-steps | M_e slow 0 / slow 100 / fast 0 / fast 100 [deg] "
-        "| largest mu_e [deg] | largest chattering [V] | max abs(u) [V] | targets |"
+        "| eta2 [1/s] | L [rad/s4] | sub-steps | phi [rad/s2] "
+        "| M_e slow 0 / slow 100 / fast 0 / fast 100 [deg] | largest mu_e [deg] "
+        "| largest chattering [V] | max abs(u) [V] | targets |"
     )
-    print("| ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |")
-    points = [
-        Point(e, lt, m) for e, lt, m in itertools.product(args.eta2, args.l_theta, args.substeps)
-    ]
+    print("| ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |")
+    grid = itertools.product(args.eta2, args.l_theta, args.substeps, args.phi)
+    points = [Point(*values) for values in grid]
     jobs = [
         Job(p, s, c_f, args.stop, args.order, args.delay_compensation, plant)
         for p in points
