@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from controller_fmu.arc_parameters import ETA2_RBF_SMC
 from ehss.report import (
     ARC_BOUNDS,
     CONTROLLERS,
@@ -251,6 +252,38 @@ def _deviation_section(summaries: Summaries, sampling: Mapping[str, Any] | None)
     )
 
 
+def _rbf_smc_section(summaries: Summaries) -> str:
+    """The RBF-SMC against the PID in Gauss-Seidel order: by how much, and why."""
+    rows = ["| case | RBF-SMC M_e [deg] | PID M_e [deg] | RBF-SMC / PID |", "|---|---:|---:|---:|"]
+    ahead = []
+    for p in PLANTS:
+        for s in SCENARIOS:
+            rbf = _get(summaries, p, "gs", s, "rbf_smc", "max_deg")
+            pid = _get(summaries, p, "gs", s, "pid", "max_deg")
+            rows.append(f"| {s} c_f={PLANTS[p]:g} | {fmt(rbf)} | {fmt(pid)} | {rbf / pid:.2f} |")
+            if pid < rbf:
+                ahead.append(f"{s} c_f={PLANTS[p]:g} by {(rbf / pid - 1.0):.0%}")
+    if not ahead:
+        verdict = "The RBF-SMC is ahead of the PID on every case, the paper's order."
+    else:
+        rest = "" if len(ahead) == len(rows) - 2 else "; the RBF-SMC is ahead on the other cases"
+        verdict = f"The PID still beats the RBF-SMC on {', '.join(ahead)}{rest}."
+    return (
+        f"{verdict}\n\n" + "\n".join(rows) + "\n\n"
+        "Why the RBF-SMC is at tenths of a degree at 1 kHz "
+        "([deviations.md](deviations.md#rbf-smc-issue-4-item-1-the-configuration)): without "
+        "observers, d1 and d2 of (61) reach its sliding variable unopposed, and d1 twice over: the "
+        "law's pressure feedback (lambda + k)(x3 + f1_hat - x1d'') lacks d1_hat, so it pushes back "
+        "on the very pressure the load needs against d1, (lambda + k) delta1 = 1.7e6 rad/s3 beside "
+        "d2's 1e6. Only the reaching gain eta2 opposes them, e1 ~ ((lambda + k) delta1 + delta2) / "
+        f"(eta2 lambda k), and at 1 kHz eta2 is held at {ETA2_RBF_SMC:g} by the sampled loop's "
+        "margins (the "
+        "printed 4.1e4 chatters from about 6000 on). The PID has no such pressure term and meets "
+        "the same disturbances with its fixed gains alone. The paper's 0.0358 deg would need eta2 "
+        "near 3e4.\n"
+    )
+
+
 def _figures_section() -> str:
     out = []
     for p in PLANTS:
@@ -336,6 +369,9 @@ in our copy (n/a). ratio = ours / paper.
 ## Acceptance check list, with the evidence where a criterion is not met
 
 {_checks_section(checks, sampling)}
+## The RBF-SMC against the PID (Gauss-Seidel, 1 kHz)
+
+{_rbf_smc_section(summaries)}
 ## Deviations from the printed paper and what each costs
 
 {_deviation_section(summaries, sampling)}

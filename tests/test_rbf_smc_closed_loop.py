@@ -72,9 +72,9 @@ def test_the_rbf_smc_meets_its_targets_at_1_khz(gauss_seidel, case) -> None:
 def test_the_compensated_jacobi_loop_keeps_the_gauss_seidel_figures(
     gauss_seidel, case, delay_compensation
 ) -> None:
-    """Measured over 0-20 s: within 0.2 % of Gauss-Seidel's M_e with either predictor; the
-    chattering is 2.5-3.6x Gauss-Seidel's with 1 (the learned model), 1.1-1.3x with 2 (its own
-    model), all below 0.01 V. Uncompensated the loop chatters at 0.7-1.4 V (the next test)."""
+    """Measured over 0-20 s: within 0.1 % of Gauss-Seidel's M_e with either predictor; the
+    chattering is 2.3-2.9x Gauss-Seidel's with 1 (the learned model), 0.94-1.06x with 2 (its own
+    model), all below 0.006 V. Uncompensated the loop chatters at 0.7-1.4 V (the next test)."""
     m = metrics(*case, order="jacobi", delay_compensation=delay_compensation)
     assert m["max_deg"] <= 1.5 * gauss_seidel[case]["max_deg"]
     assert m["chattering_v"] <= CHATTERING_LIMIT_V
