@@ -289,11 +289,13 @@ def test_the_same_law_meets_the_targets_when_the_step_allows_its_reaching_gain(
 def test_rbf_smc_beats_pid_at_the_step_where_its_reaching_gain_fits(
     scenario: str, c_f: float
 ) -> None:
-    """Issue 4's ordering RBF-SMC < PID: at 1 ms the RBF-SMC is at degrees (sigma ~ d2 / eta2 with
-    eta2 = 250 /s); at 10 us with its step-bound gains it is below the PID on these cases (0-1 s;
-    over 0-20 s as well, docs/deviations.md, RBF-SMC). On fast c_f = 0 it holds at no step tried
-    (a stick-slip limit cycle of the high-gain law)."""
-    from controller_fmu.arc_parameters import step_scaled_gains
+    """Issue 4's ordering RBF-SMC < PID: over this first second the PID is ahead of the 1 kHz
+    RBF-SMC (0.30 against 0.43 deg slow; over 0-20 s the RBF-SMC is 7 % behind on the slow
+    trajectory and 4 % ahead on the fast one); at 10 us the step-bound gains (eta2 = 1/(4T), phi =
+    eta1/eta2) with the plain ARC's (27) scaled by L T^2 (1.5e5 rad/s4 at 1 ms, 10 sub-steps) are
+    below the PID on these cases (0-1 s; over 0-20 s as well, docs/deviations.md, RBF-SMC). On
+    fast c_f = 0 it holds at no step tried (a stick-slip limit cycle of the high-gain law)."""
+    from controller_fmu.arc_parameters import PLAIN_DIFFERENTIATOR, step_scaled_gains
     from controller_fmu.pid import PidController
 
     def max_error(controller: object, step: float) -> float:
@@ -306,5 +308,6 @@ def test_rbf_smc_beats_pid_at_the_step_where_its_reaching_gain_fits(
     rbf_smc_1ms = max_error(RbfSmcController(**ref), 1e-3)
     pid = max_error(PidController(**ref), step)
     assert rbf_smc_1ms > pid
-    gains = step_scaled_gains(step, RbfSmcController().params)
+    plain = PLAIN_DIFFERENTIATOR | {"diff_substeps": 10}
+    gains = plain | step_scaled_gains(step, RbfSmcController(**plain).params)
     assert max_error(RbfSmcController(**(ref | gains)), step) < pid
