@@ -33,12 +33,30 @@ L_THETA_PLAIN = 1.5e5  # [rad/s4], bound on |theta^(4)| for the plain (27)
 L_X3 = 1e8  # [rad/s5], bound on |x3^(3)| for (28)
 _XI = levant_gains(2, L_X3)
 
+# The surface poles lambda, k and the reaching gain (docs/deviations.md, "The ARC's stability
+# margins"). With exact states the sampled law (43) feeds x3 back with the per-sample gain
+# (lambda + k + eta2 + eta1/phi) T, and a plant whose g2 is g times g2_hat multiplies it by g: the
+# loop is stable up to about g = 2 / ((lambda + k + eta2 + eta1/phi) T) (scripts/arc_margins.py
+# --only analysis). The printed lambda = 1000, k = 150 with phi = eta1/eta2 give 1.65, stable to
+# g = 1.22 only. lambda and k are the measured frontier point that holds twice the plant gain and
+# the noise limits with the nominal floor kept: 0.625 + 0.275 = 0.90 per sample, stable to
+# g = 2.2. Larger lambda or k chatter on the plants of higher gain or in Jacobi order, smaller
+# ones miss the nominal floor (slow c_f = 100, the start: e1 ~ d2_tilde / (eta2 lambda k)).
+LAMBDA = 450.0
+K_SURFACE = 175.0
+PRINTED_LAMBDA, PRINTED_K = 1000.0, 150.0
+# The boundary layer sat(sigma/phi) of the switching term: inside it the term adds eta1/phi to the
+# reaching gain; at phi = eta1/eta2 that doubled eta2. phi = 10 eta1/eta2 keeps the slope a tenth
+# of eta2, and outside the layer the term is the bounded eta1 of (43).
+ETA1, ETA2 = 1000.0, 250.0
+PHI = 10.0 * ETA1 / ETA2  # 40 rad/s2
+
 # Type-2 observers (docs/deviations.md, "Eq. (37): type-2 observers"): the open loop of the
 # critically damped observer, (2 w s + w^2)/s^2 with w = 1/kappa, crosses 1 at
-# sqrt(2 + sqrt 5) w = 2.06 / kappa. That crossover is kept at the slowest pole k = 150 /s of the
-# surface loop (15), so the observers stay slower than the loop they feed: kappa = 2.06 / k.
-K_SURFACE = 150.0
-KAPPA_TYPE2 = math.sqrt(2.0 + math.sqrt(5.0)) / K_SURFACE  # 13.7 ms
+# sqrt(2 + sqrt 5) w = 2.06 / kappa. That crossover is kept at the slowest pole k of the surface
+# loop (15), so the observers stay slower than the loop they feed: kappa = 2.06 / k.
+CROSSOVER = math.sqrt(2.0 + math.sqrt(5.0))
+KAPPA_TYPE2 = CROSSOVER / K_SURFACE  # 11.8 ms
 # The d1 observer in the velocity form of (37) behind the plain (27) (the plain estimator):
 # the type-2 observer with the printed first-order observer's high-frequency gain,
 # l1 = 2 / kappa1 = 1 / kappa_printed (kappa_printed = 5 ms); docs/deviations.md
@@ -47,11 +65,15 @@ KAPPA1_VELOCITY = 2.0 * KAPPA_PRINTED  # 10 ms
 
 # The default (docs/deviations.md, "Eq. (27) with its known input"): (27) takes the measured x3
 # plus f1_hat as the known part of theta'', so that its acceleration state estimates the d1
-# residual of (37). L then bounds the second derivative of that residual, and is set so that the
-# differentiator settles a change of the residual of the size of d1's bound (61) within the time
-# constant of the observer it feeds: (delta1 / L)^(1/2) = kappa1, L = delta1 / kappa1^2.
+# residual of (37). L then bounds the second derivative of that residual. The settling rule
+# (delta1 / L)^(1/2) = kappa1 (a change of the residual of the size of d1's bound (61) followed
+# within the observer's time constant) gives L = delta1 / kappa1^2 = 6e7 at kappa1 = 5 ms; the
+# default is the measured frontier below it (docs/deviations.md, "The ARC's stability margins"):
+# on plants of higher gain the command chatters from L = 6e7 up, encoder noise reaches it more
+# from L = 3e7 down, and 4e7 (a settling time of 6.1 ms) keeps both within their limits.
 D1_BOUND = 1.5e3  # [rad/s2], amplitude of d1 in (61) (Assumption 3)
-L_THETA = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as printed
+L_THETA_SETTLING = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as printed
+L_THETA = 4e7  # [rad/s4]
 _ZETA = levant_gains(3, L_THETA)
 
 ARC_PARAMETERS: tuple[Param, ...] = (
@@ -60,7 +82,7 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "lam",
         "lambda",
         "1/s",
-        1000.0,
+        LAMBDA,
         "sliding-surface gain lambda, s = e2 + lambda e1 (14)",
         **RATE_1_PER_S,
     ),
@@ -72,13 +94,13 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "auxiliary-surface gain k, sigma = s' + k s (15)",
         **RATE_1_PER_S,
     ),
-    non_negative("eta1", "eta_1", "rad/s3", 1000.0, "switching gain eta_1 on sgn(sigma), (43)"),
-    non_negative("eta2", "eta_2", "1/s", 250.0, "proportional reaching gain eta_2 on sigma, (43)"),
+    non_negative("eta1", "eta_1", "rad/s3", ETA1, "switching gain eta_1 on sgn(sigma), (43)"),
+    non_negative("eta2", "eta_2", "1/s", ETA2, "proportional reaching gain eta_2 on sigma, (43)"),
     non_negative(
         "phi",
         "phi",
         "rad/s2",
-        4.0,
+        PHI,
         "boundary layer of the switching term, sgn(sigma) -> sat(sigma/phi); 0 is the printed sgn",
     ),
     Param(
@@ -287,6 +309,8 @@ ARC_PARAMETERS: tuple[Param, ...] = (
 
 # The Section 5.1 item-1 values as printed (with the typo fixes of docs/deviations.md only)
 PRINTED_ARC: dict[str, float] = {
+    "lam": PRINTED_LAMBDA,
+    "k": PRINTED_K,
     "diff_known_input": 0,
     "dob1_rate": 0,
     "dob1_order": 1,
@@ -317,17 +341,32 @@ PLAIN_VELOCITY_FORM: dict[str, float] = PLAIN_DIFFERENTIATOR | {"kappa1": KAPPA1
 # Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers. It keeps
 # the plain (27): the known input x3 + f1_hat is the d1 observer's model, and the RBF-SMC has no
 # observers (kappa1 matters only to the observers its delay compensation runs beside it).
-RBF_SMC: dict[str, float] = PLAIN_VELOCITY_FORM | {
-    "use_dob": 0,
-    "eta1": 1500.0,
-    "sigma_from_model": 0,
+# The printed surface gains lambda = 1000, k = 150 with the boundary layer phi = eta1/eta2 and
+# kappa2 by the crossover rule at k = 150: the surface of the plain estimator's and the RBF-SMC's
+# figures (the default's stability margins, docs/deviations.md, are for the default estimator).
+PRINTED_SURFACE: dict[str, float] = {
+    "lam": PRINTED_LAMBDA,
+    "k": PRINTED_K,
+    "phi": ETA1 / ETA2,
+    "kappa2": CROSSOVER / PRINTED_K,
 }
+
+RBF_SMC: dict[str, float] = (
+    PLAIN_VELOCITY_FORM
+    | PRINTED_SURFACE
+    | {
+        "use_dob": 0,
+        "eta1": 1500.0,
+        "sigma_from_model": 0,
+    }
+)
 
 
 def step_scaled_gains(step: float, params: Mapping[str, float]) -> dict[str, float]:
     """The step-bound gains for a communication step ``step`` [s] (docs/deviations.md, "Sampling
     evidence") of a controller whose 1 ms parameters are ``params``: the sampled reaching law's
-    eta2 = 1/(4T) with phi = eta1/eta2, and the differentiator gains for L T^2 fixed at its 1 ms
+    eta2 = 1/(4T) with phi scaled as 1/eta2 (the switching term's slope eta1/phi keeps its ratio
+    to eta2), and the differentiator gains for L T^2 fixed at its 1 ms
     value (the same sampling-error scale; L is read back from the last gains, 1.1 L).
 
     kappa1, kappa2 keep their values (scaling them with T destabilises the loop at any step). At
@@ -338,6 +377,6 @@ def step_scaled_gains(step: float, params: Mapping[str, float]) -> dict[str, flo
     zeta = levant_gains(3, params["zeta4"] / lam0 * r * r)
     xi = levant_gains(2, params["xi3"] / lam0 * r * r)
     eta2 = 1.0 / (4.0 * step)
-    gains = {"eta2": eta2, "phi": params["eta1"] / eta2}
+    gains = {"eta2": eta2, "phi": params["phi"] * params["eta2"] / eta2}
     gains |= {f"zeta{i + 1}": zeta[i] for i in range(4)}
     return gains | {f"xi{i + 1}": xi[i] for i in range(3)}

@@ -12,7 +12,8 @@ Each criterion runs the plant core and a controller core in the plain closed loo
 - noise: theta noise 1e-6 rad and p_L noise 1e4 Pa together, M_e over the noise-free figure
   (limit 1.25) and the chattering index (limit 0.03 V);
 - gain: the plant-gain factor f applied through k_t, through 4 beta_e / V_t (beta_e), through both
-  (sqrt(f) on each) and friction B, tau_c0, tau_s0 +-30 %, c_f = 0, both trajectories, both
+  (sqrt(f) on each) and the friction B, tau_c0, tau_s0 together +-30 % (the plants of
+  ssp/sweeps/margins.toml), c_f = 0, both trajectories, both
   orders (the ARC in Jacobi order with ``--jacobi-compensation``, the ESO-BC as shipped); a plant
   holds when M_e <= 2x the controller's own nominal max and the chattering index <= 0.02 V. The
   ARC must hold wherever the ESO-BC does;
@@ -55,7 +56,7 @@ GOAL_DEG = {("slow", 0.0): 0.045, ("fast", 0.0): 0.08, ("slow", 100.0): 0.05, ("
 FLOOR_DEG = {("slow", 0.0): 0.06, ("fast", 0.0): 0.09, ("slow", 100.0): 0.06, ("fast", 100.0): 0.06}
 FACTORS = (0.5, 0.7, 1.0, 1.5, 2.0, 2.5)
 PATHS = ("k_t", "beta_e", "both")
-FRICTION = ("B", "tau_c0", "tau_s0")
+FRICTION = ("B", "tau_c0", "tau_s0")  # scaled together by the "friction" variant
 CONTROLLERS: dict[str, Callable[..., Any]] = {"ARC": ArcController, "ESO-BC": EsoBcController}
 _PLANT_DEFAULTS = {p.name: p.default for p in PLANT_PARAMETERS}
 
@@ -114,7 +115,7 @@ def effective_reaching_gain(params: dict[str, float]) -> float:
 
 def plant_variant(path: str, factor: float) -> dict[str, float]:
     """Plant parameters of one margins-study plant: the plant-gain factor through k_t, through
-    4 beta_e / V_t (beta_e), through both (sqrt(factor) on each), or a friction parameter scaled."""
+    4 beta_e / V_t (beta_e), through both (sqrt(factor) on each), or the friction scaled."""
     d = _PLANT_DEFAULTS
     if path == "k_t":
         return {"k_t": d["k_t"] * factor}
@@ -122,8 +123,8 @@ def plant_variant(path: str, factor: float) -> dict[str, float]:
         return {"beta_e": d["beta_e"] * factor}
     if path == "both":
         return {"k_t": d["k_t"] * math.sqrt(factor), "beta_e": d["beta_e"] * math.sqrt(factor)}
-    if path in FRICTION:
-        return {path: d[path] * factor}
+    if path == "friction":
+        return {name: d[name] * factor for name in FRICTION}
     raise ValueError(f"unknown plant variant {path!r}")
 
 
@@ -241,7 +242,7 @@ def gain_plants(factors: Iterable[float]) -> list[tuple[str, float]]:
     """(path, factor) of every plant of the gain criterion, the nominal plant first."""
     plants = [("k_t", 1.0)]
     plants += [(p, f) for p in PATHS for f in factors if f != 1.0]
-    return plants + [(p, f) for p in FRICTION for f in (0.7, 1.3)]
+    return plants + [("friction", 0.7), ("friction", 1.3)]
 
 
 def gain(args: argparse.Namespace, gains: tuple) -> None:
@@ -278,12 +279,12 @@ def gain(args: argparse.Namespace, gains: tuple) -> None:
                     m_e, chatter = res[job(name, s, orders[name][i], plant)]
                     ok = m_e <= GAIN_RATIO * nominal_m and chatter <= CHATTER_LIMIT_V
                     held[name][plant] = ok
-            for path in (*PATHS, *FRICTION):
+            for path in (*PATHS, "friction"):
                 cells = []
                 for plant in plants:
                     if plant[0] != path and plant != plants[0]:
                         continue
-                    if path in FRICTION and plant == plants[0]:
+                    if path == "friction" and plant == plants[0]:
                         continue
                     arc = res[job("ARC", s, orders["ARC"][i], plant)]
                     eso = res[job("ESO-BC", s, orders["ESO-BC"][i], plant)]

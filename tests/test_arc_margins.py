@@ -1,0 +1,97 @@
+"""The default ARC's stability margins on short horizons (docs/deviations.md, "The ARC's stability
+margins"; the 10 s and 20 s figures: scripts/arc_margins.py): the sampled loop's plant-gain range,
+a plant of twice the bulk modulus, one sample of loop delay with the learned predictor, and
+theta and p_L noise together. Each check is also run on the previous gains (lambda = 1000,
+phi = eta1 / eta2, L_theta = 6e7), which fail it, so that it can fail."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from controller_fmu.arc import ArcController
+from controller_fmu.delay import OneStepAhead
+from controller_fmu.levant import levant_gains
+from controller_fmu.trajectories import SCENARIOS
+from ehss.metrics import tracking_metrics
+from ehss.monolithic import run_closed_loop
+from plant_fmu.model import EhssPlant
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+from arc_margins import effective_reaching_gain, sampled_gain_range  # noqa: E402
+
+PREVIOUS = {"lam": 1000.0, "phi": 4.0} | {
+    f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, 6e7))
+}
+CHATTER_LIMIT_V = 0.02
+STOP = 2.0
+
+
+class Compensated:
+    """The core with delay_compensation = 1 (the learned predictor), as the FMU runs it."""
+
+    def __init__(self, core: ArcController) -> None:
+        self.ahead = OneStepAhead(core, "arx")
+
+    def step(self, t: float, theta: float, p_L: float) -> float:
+        return self.ahead.step(t, theta, p_L, 1e-3)
+
+    def diagnostics(self) -> dict[str, float]:
+        return self.ahead.diagnostics()
+
+
+def run(gains: dict, plant: dict, order: str = "gs", c_f: float = 0.0) -> dict[str, float]:
+    core = ArcController(**(SCENARIOS["slow"] | gains))
+    controller = Compensated(core) if order == "jacobi" else core
+    record = run_closed_loop(EhssPlant(c_f=c_f, **plant), controller, STOP, order=order)
+    return tracking_metrics(record["theta_true"] - record["theta_ref"], record["u"])
+
+
+def test_the_sampled_loop_holds_twice_the_plant_gain_where_the_previous_gains_did_not() -> None:
+    """The exact-state sampled loop (scripts/arc_margins.py, ``sampled_gain_range``): the default
+    is stable up to beyond 2.1 times g2_hat (the plant's k_t and V_t put it at 1.03 times the
+    datasheet g2 the core assumes), the previous gains only to 1.22; the range narrows as the
+    direct x3 gain (lambda + k + eta2 + eta1/phi) T grows, and one sample of delay leaves none
+    at g = 1 to either."""
+    new, old = ArcController().params, ArcController(**PREVIOUS).params
+    ranges = {}
+    for name, p in (("new", new), ("old", old)):
+        ranges[name] = sampled_gain_range(p["lam"], p["k"], effective_reaching_gain(p))
+    assert ranges["new"][1] > 2.1 and ranges["new"][0] < 0.5
+    assert 1.1 < ranges["old"][1] < 1.3
+    assert sampled_gain_range(new["lam"], new["k"], effective_reaching_gain(new), 1) is None
+    assert sampled_gain_range(2000.0, 150.0, 500.0)[1] < ranges["old"][1]
+
+
+def test_twice_the_bulk_modulus_does_not_make_the_default_chatter() -> None:
+    """beta_e x 2 (4 beta_e / V_t, the plant-gain path that chatters first): the default stays
+    within the chattering limit and tracks; the previous gains chatter."""
+    plant = {"beta_e": 1.4e9}
+    new, old = run({}, plant), run(PREVIOUS, plant)
+    assert new["chattering_v"] <= CHATTER_LIMIT_V
+    assert new["max_deg"] <= 0.09
+    assert old["chattering_v"] > CHATTER_LIMIT_V
+
+
+@pytest.mark.parametrize("c_f", [0.0, 100.0])
+def test_one_sample_of_delay_with_the_learned_predictor_keeps_the_gauss_seidel_error(
+    c_f: float,
+) -> None:
+    """Jacobi order with delay_compensation = 1: M_e within 1.5 times the Gauss-Seidel figure and
+    no chattering."""
+    gs, jacobi = run({}, {}, "gs", c_f), run({}, {}, "jacobi", c_f)
+    assert jacobi["max_deg"] <= 1.5 * gs["max_deg"]
+    assert jacobi["chattering_v"] <= CHATTER_LIMIT_V
+
+
+def test_theta_and_pressure_noise_stay_within_the_noise_limits() -> None:
+    """theta noise 1e-6 rad and p_L noise 1e4 Pa together (the error on the true theta): M_e
+    within 1.25 times the noise-free figure and a chattering index of at most 0.03 V; the
+    previous gains carry more than 0.03 V of that noise into u."""
+    noise = {"theta_noise": 1e-6, "p_L_noise": 1e4}
+    clean, noisy = run({}, {}, c_f=100.0), run({}, noise, c_f=100.0)
+    assert noisy["max_deg"] <= 1.25 * clean["max_deg"]
+    assert noisy["chattering_v"] <= 0.03
+    assert run(PREVIOUS, noise, c_f=100.0)["chattering_v"] > 0.03
