@@ -9,7 +9,7 @@ and with their learning rates gamma_g2 = gamma_G2 = 0 (``--rates`` adds faster g
 the plant's own, (D_m/J)(4 beta_e k_t / V_t) sqrt(P_s - sgn(u) p_L) of (10)-(12), at the
 sampled p_L and the command held over the interval. ``--png`` writes the figure.
 
-    .venv/bin/python scripts/arc_adaptation.py --png docs/figures/g2_adaptation_slow.png
+    .venv/bin/python scripts/arc_adaptation.py --rates 100 --png docs/figures/g2_adaptation_slow.png
     .venv/bin/python scripts/arc_adaptation.py --stop 5 --factors 1.5 --rates 10 100
 """
 
@@ -56,7 +56,7 @@ def run(job: tuple[float, float, float]) -> dict[str, np.ndarray | float]:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--stop", type=float, default=20.0, help="stop time [s] (20)")
+    parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (10)")
     parser.add_argument("--factors", type=float, nargs="+", default=[1.0, 1.5, 2.0])
     parser.add_argument(
         "--rates", type=float, nargs="*", default=[], help="further gamma_g2 values to run"

@@ -15,8 +15,8 @@ Each criterion runs the plant core and a controller core in the plain closed loo
   (sqrt(f) on each) and the friction B, tau_c0, tau_s0 together +-30 % (the plants of
   ssp/sweeps/margins.toml), c_f = 0, both trajectories, both
   orders (the ARC in Jacobi order with ``--jacobi-compensation``, the ESO-BC as shipped); a plant
-  holds when M_e <= 2x the controller's own nominal max and the chattering index <= 0.02 V. The
-  ARC must hold wherever the ESO-BC does;
+  holds when M_e <= 2x the controller's own nominal max (Gauss-Seidel, as docs/robustness.md's
+  margins) and the chattering index <= 0.02 V. The ARC must hold wherever the ESO-BC does;
 - analysis: the stable plant-gain range of the sampled loop with exact states
   (``sampled_gain_range``).
 
@@ -264,7 +264,8 @@ def gain(args: argparse.Namespace, gains: tuple) -> None:
     res = run_all(jobs, args.jobs)
     print(
         f"\ngain: M_e [deg] / chattering [V], c_f = 0, 0-{args.stop:g} s; '*' holds (M_e <= "
-        f"{GAIN_RATIO}x the controller's nominal, chattering <= {CHATTER_LIMIT_V} V); ARC Jacobi "
+        f"{GAIN_RATIO}x the controller's nominal Gauss-Seidel M_e, chattering <= "
+        f"{CHATTER_LIMIT_V} V); ARC Jacobi "
         f"with delay_compensation = {args.jacobi_compensation}"
     )
     missing = []
@@ -273,7 +274,7 @@ def gain(args: argparse.Namespace, gains: tuple) -> None:
             print(f"  {s}, {orders['ARC'][i][0]}:")
             held: dict[str, dict[tuple[str, float], bool]] = {}
             for name in CONTROLLERS:
-                nominal_m = res[job(name, s, orders[name][i], plants[0])][0]
+                nominal_m = res[job(name, s, orders[name][0], plants[0])][0]  # Gauss-Seidel
                 held[name] = {}
                 for plant in plants:
                     m_e, chatter = res[job(name, s, orders[name][i], plant)]
