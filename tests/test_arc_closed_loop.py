@@ -2,9 +2,10 @@
 
 The accuracy targets (max |e1| <= 0.03 / 0.05 deg on the smoothed plant, 0.045 / 0.08 deg with true
 friction) are reached at the 1 kHz step on three cases and NOT on slow c_f = 100, whose miss is
-the start (the d2 observer's rate state meeting the onset of (61)); the assertions below are the
-targets where they are reached and otherwise what is honestly reached, with a margin
-(docs/deviations.md, "ARC results"). The default observers are the type-2 reading
+the start (the d2 observer's rate state meeting the onset of (61)); the default gains are set for
+stability margins first (docs/deviations.md, "The ARC's stability margins"), which keeps slow
+c_f = 100 within its floor of 0.06 deg. The assertions below are the targets where they are
+reached and otherwise what is honestly reached, with a margin. The default observers are the type-2 reading
 of (37) behind the known-input differentiator (27) and the plain (28); the printed gains
 (first-order observers, plain differentiators) and the plain estimator are checked to stay presets.
 """
@@ -24,11 +25,14 @@ from ehss.metrics import START_S, start_and_after_max_deg, tracking_metrics
 from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
-# (27) with its known input, type-2 observers, the d1 line in the velocity form of (37) with
-# kappa1 = 5 ms, measured over 0-10 s at 1 ms (scripts/arc_study.py --stop 10): 0.0396 / 0.0490 /
-# 0.0531 / 0.0413 deg, mu_e 0.0021-0.0051 deg (the plain estimator, the plain (27) with kappa1 =
-# 10 ms: 0.106 / 0.104 / 0.118 / 0.093 deg, mu_e 0.005-0.015 deg)
+# The default (lambda 450, k 175, phi 40, (27) with its known input at L 4e7, type-2 observers,
+# the d1 line in the velocity form of (37) with kappa1 = 5 ms), measured over 0-10 s at 1 ms
+# (scripts/arc_margins.py --only nominal --stop-nominal 10): 0.0435 / 0.0586 / 0.0587 / 0.0476
+# deg; slow c_f = 100 after the start 0.0346 deg (the printed surface lambda 1000, k 150:
+# 0.0396 / 0.0490 / 0.0531 / 0.0413 deg)
 MAX_ERROR_REACHED_DEG = 0.07
+SLOW_SMOOTHED_FLOOR_DEG = 0.06
+SLOW_SMOOTHED_AFTER_START_DEG = 0.04
 MEAN_ERROR_REACHED_DEG = 0.01
 
 
@@ -57,9 +61,10 @@ def test_closed_loop_tracks_within_the_reached_error(closed_loop):
     assert metrics["max_deg"] < MAX_ERROR_REACHED_DEG
     if (scenario, c_f) != ("slow", 100.0):  # three of the targets hold at 1 kHz
         assert metrics["max_deg"] <= TARGET_DEG[(scenario, c_f)]
-    else:  # the fourth after the start (0-0.5 s); test_the_slow_smoothed_miss_is_the_d2_onset
+    else:  # the fourth within its floor; test_the_slow_smoothed_miss_is_the_d2_onset
+        assert metrics["max_deg"] <= SLOW_SMOOTHED_FLOOR_DEG
         _, after_start = start_and_after_max_deg(record["time"], record["e1"])
-        assert after_start <= TARGET_DEG[(scenario, c_f)]
+        assert after_start <= SLOW_SMOOTHED_AFTER_START_DEG
     # away from the start and the velocity reversals the error is several times smaller
     assert metrics["mean_deg"] < MEAN_ERROR_REACHED_DEG
 
