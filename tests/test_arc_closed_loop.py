@@ -5,9 +5,10 @@ friction) are reached at the 1 kHz step on three cases and NOT on slow c_f = 100
 the start (the d2 observer's rate state meeting the onset of (61)); the default gains are set for
 stability margins first (docs/deviations.md, "The ARC's stability margins"), which keeps slow
 c_f = 100 within its floor of 0.06 deg. The assertions below are the targets where they are
-reached and otherwise what is honestly reached, with a margin. The default observers are the type-2 reading
-of (37) behind the known-input differentiator (27) and the plain (28); the printed gains
-(first-order observers, plain differentiators) and the plain estimator are checked to stay presets.
+reached and otherwise what is honestly reached, with a margin. The default observers are the
+type-2 reading of (37) behind the known-input differentiator (27) and the plain (28); the printed
+gains (first-order observers, plain differentiators) and the plain estimator are checked to stay
+presets.
 """
 
 from __future__ import annotations
