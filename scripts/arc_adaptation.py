@@ -67,8 +67,11 @@ def main(argv: list[str] | None = None) -> None:
     default_rate = ArcController().params["gamma_g2"]
     rates = [default_rate, 0.0, *args.rates]
     jobs = [(f, r, args.stop) for f in args.factors for r in rates]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        results = dict(zip(jobs, pool.map(run, jobs), strict=True))
+    if args.jobs <= 1:
+        results = {job: run(job) for job in jobs}
+    else:
+        with ProcessPoolExecutor(args.jobs) as pool:
+            results = dict(zip(jobs, pool.map(run, jobs), strict=True))
     print(
         f"slow, c_f = 0, 0-{args.stop:g} s: g2_hat / g2 at t = 0 and over the last second, the "
         "share of the gap the networks close, M_e [deg], chattering [V]"

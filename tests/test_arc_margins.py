@@ -20,6 +20,8 @@ from ehss.monolithic import run_closed_loop
 from plant_fmu.model import EhssPlant
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import arc_adaptation  # noqa: E402
+import arc_margins  # noqa: E402
 from arc_margins import effective_reaching_gain, sampled_gain_range  # noqa: E402
 
 PREVIOUS = {"lam": 1000.0, "phi": 4.0} | {
@@ -102,3 +104,13 @@ def test_theta_and_pressure_noise_stay_within_the_noise_limits() -> None:
     assert noisy["max_deg"] <= 1.25 * clean["max_deg"]
     assert noisy["chattering_v"] <= 0.03
     assert run(PREVIOUS, noise, c_f=100.0)["chattering_v"] > 0.03
+
+
+def test_the_study_scripts_run_on_a_tiny_horizon(capsys, tmp_path: Path) -> None:
+    """scripts/arc_margins.py and scripts/arc_adaptation.py end to end on 0.05 s."""
+    arc_margins.main(["--only", "analysis", "nominal", "--stop-nominal", "0.05", "--jobs", "1"])
+    png = tmp_path / "g2.png"
+    arc_adaptation.main(["--stop", "0.05", "--factors", "2", "--jobs", "1", "--png", str(png)])
+    out = capsys.readouterr().out
+    assert "stable plant-gain factors" in out and "slow c_f=100" in out
+    assert "k_t x2, gamma_g2 0.1 (default)" in out and png.stat().st_size > 0
