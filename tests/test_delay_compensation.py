@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
+from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM, PRINTED_SURFACE
 from ehss.master import simulate_ssp
 from ehss.results import loop_metrics
 
@@ -22,10 +22,11 @@ def packages(fmu_dir: Path) -> Path:
     return fmu_dir
 
 
-# The ARC with the plain differentiator (27) (diff_known_input = 0, the plain estimator): the
-# configuration docs/hosts.md gives for Jacobi hosts that want the compensated loop at its
-# Gauss-Seidel figures. The default's sharper estimator loses more to the predictor's errors.
-PLAIN_ARC = {"arc": PLAIN_VELOCITY_FORM}
+# The ARC with the plain differentiator (27) (diff_known_input = 0, the plain estimator) on the
+# printed surface (lambda 1000, k 150, phi = eta1/eta2): the configuration docs/hosts.md measured
+# for Jacobi hosts that want the compensated loop at its Gauss-Seidel figures. The default's
+# sharper estimator loses more to the predictor's errors.
+PLAIN_ARC = {"arc": PLAIN_VELOCITY_FORM | PRINTED_SURFACE}
 
 
 def run(
