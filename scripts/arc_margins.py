@@ -18,11 +18,13 @@ Each criterion runs the plant core and a controller core in the plain closed loo
   holds when M_e <= 2x the controller's own nominal max (Gauss-Seidel, as docs/robustness.md's
   margins) and the chattering index <= 0.02 V. The ARC must hold wherever the ESO-BC does;
 - analysis: the stable plant-gain range of the sampled loop with exact states
-  (``sampled_gain_range``).
+  (``sampled_gain_range``);
+- frontier (only when asked for): the short probes of the frontier tables (``frontier``).
 
     .venv/bin/python scripts/arc_margins.py                       # every criterion, the default
     .venv/bin/python scripts/arc_margins.py --only analysis delay --set lam=500
     .venv/bin/python scripts/arc_margins.py --only gain --factors 1 2 --stop 4
+    .venv/bin/python scripts/arc_margins.py --only frontier --set lam=500 --l-theta 6e7
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ import numpy as np
 from controller_fmu.arc import ArcController
 from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
+from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
 from ehss.monolithic import run_closed_loop
@@ -335,12 +338,54 @@ def analysis(args: argparse.Namespace, gains: tuple) -> None:
         print(f"  stable plant-gain factors g2 / g2_hat, {d} sample(s) of delay: {text}")
 
 
-SECTIONS = {"analysis": analysis, "nominal": nominal, "delay": delay, "noise": noise, "gain": gain}
+STIFFER = {"beta_e": 1.3, "V_t": 0.8, "B": 0.7, "k_t": 1.2}  # factors: g2 about 1.95 times
+
+
+def frontier(args: argparse.Namespace, gains: tuple) -> None:
+    """The short probes of the frontier tables in docs/deviations.md (slow trajectory): theta
+    noise alone (c_f = 100, 1.5 s), the stiffer plant (c_f = 0, 2.5 s), beta_e x 2 (3 s), Jacobi
+    order with the learned predictor on B x 0.7 and tau_s0 x 1.3 (3 s), theta and p_L noise
+    (c_f = 100, 3 s), and the nominal plant (c_f = 100 and 0, 10 s)."""
+    d = _PLANT_DEFAULTS
+    stiffer = tuple((name, d[name] * f) for name, f in STIFFER.items())
+    probes = {
+        "theta noise": Run("ARC", "slow", 100.0, 1.5, plant=(("theta_noise", 1e-6),)),
+        "stiffer plant": Run("ARC", "slow", 0.0, 2.5, plant=stiffer),
+        "beta_e x2": Run("ARC", "slow", 0.0, 3.0, plant=(("beta_e", 2.0 * d["beta_e"]),)),
+        "Jacobi B x0.7": Run("ARC", "slow", 0.0, 3.0, "jacobi", 1, (("B", 0.7 * d["B"]),)),
+        "Jacobi tau_s0 x1.3": Run(
+            "ARC", "slow", 0.0, 3.0, "jacobi", 1, (("tau_s0", 1.3 * d["tau_s0"]),)
+        ),
+        "theta+p_L noise": Run("ARC", "slow", 100.0, 3.0, plant=tuple(NOISE.items())),
+        "nominal c_f=100": Run("ARC", "slow", 100.0, 10.0),
+        "nominal c_f=0": Run("ARC", "slow", 0.0, 10.0),
+    }
+    jobs = {name: job._replace(gains=gains) for name, job in probes.items()}
+    res = run_all(list(jobs.values()), args.jobs)
+    print("\nfrontier probes, slow trajectory: M_e [deg] / chattering [V]")
+    for name, job in jobs.items():
+        m_e, chatter = res[job]
+        print(f"  {name:<20} {m_e:.4f} / {chatter:.4f}  ({job.stop:g} s, c_f = {job.c_f:g})")
+
+
+SECTIONS = {
+    "analysis": analysis,
+    "nominal": nominal,
+    "delay": delay,
+    "noise": noise,
+    "gain": gain,
+    "frontier": frontier,
+}
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", nargs="+", choices=list(SECTIONS), default=list(SECTIONS))
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        choices=list(SECTIONS),
+        default=[name for name in SECTIONS if name != "frontier"],
+    )
     parser.add_argument("--stop", type=float, default=10.0, help="delay, noise, gain [s] (10)")
     parser.add_argument("--stop-nominal", type=float, default=20.0, help="nominal [s] (20)")
     parser.add_argument("--factors", type=float, nargs="+", default=list(FACTORS))
@@ -353,11 +398,17 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (2)")
     parser.add_argument(
+        "--l-theta", type=float, metavar="L", help="(27)'s gains from one Lipschitz L [rad/s4]"
+    )
+    parser.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", help="an ARC parameter"
     )
     args = parser.parse_args(argv)
     try:
         gains = tuple((k, float(v)) for k, v in (item.split("=", 1) for item in args.set))
+        if args.l_theta:
+            zeta = levant_gains(3, args.l_theta)
+            gains += tuple((f"zeta{i + 1}", g) for i, g in enumerate(zeta))
         ArcController(**dict(gains))
     except ValueError as exc:
         parser.error(f"--set: {exc}")
