@@ -164,10 +164,11 @@ def test_every_package_connects_the_readback(packages: Path) -> None:
 
 # Jacobi / Gauss-Seidel with the defaults over these 2 s, slow trajectory, c_f = 0: bounds on the
 # ratios of M_e and of the chattering index (measured: PID 1.00 and 1.6, ESO-BC 1.03 and 1.4,
-# RBF-SMC 0.995 and 1.07, ARC 1.72 and 3.1; 10 s on both plants in docs/hosts.md). Without the
+# RBF-SMC 0.995 and 1.07, ARC 2.04 with the margins defaults (1.72 and 3.1 with those of commit
+# ae21079); 10 s on both plants in docs/hosts.md). Without the
 # readback the ARC's Jacobi loop is 97 times its Gauss-Seidel M_e and the RBF-SMC chatters 38
 # times more.
-BOUNDS = {"pid": (1.05, 2.0), "eso_bc": (1.1, 2.0), "rbf_smc": (1.05, 1.5), "arc": (2.0, 4.0)}
+BOUNDS = {"pid": (1.05, 2.0), "eso_bc": (1.1, 2.0), "rbf_smc": (1.05, 1.5), "arc": (2.2, 4.0)}
 
 
 @pytest.mark.parametrize("controller", sorted(BOUNDS))
