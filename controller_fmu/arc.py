@@ -1,7 +1,7 @@
 """The adaptive robust controller of Section 3: surfaces (14)-(15)/(44), differentiators (27)-(28),
 RBF approximators (33) with adaptation (36), (40), (47), NN-DOBs (37) and the control law (43).
 
-Sampled-data semantics (DESIGN.md): ``step(t, theta, p_L)`` samples the measurements at t,
+Sampled-data semantics (docs/master.md): ``step(t, theta, p_L)`` samples the measurements at t,
 advances every internal state over the interval since the previous call, and returns u(t), held
 by the plant over [t, t + h]. The elapsed time is worked out from successive t (the first call, or
 the first after ``reset``, initialises from the sample and advances nothing), so the core needs

@@ -1,6 +1,6 @@
 """The controller co-simulation slaves: one thin slave per controller core, one base for all.
 
-Sampled-data semantics (DESIGN.md): in doStep(t, h) a controller samples theta and p_L at t,
+Sampled-data semantics (docs/master.md): in doStep(t, h) a controller samples theta and p_L at t,
 advances its internal states to t and outputs u(t), which the plant holds over [t, t + h].
 """
 

@@ -1,7 +1,7 @@
 """The closed loop of the plant core and a controller core in one plain Python loop (no FMI).
 
 It is the reference the co-simulation must equal bit for bit, and the baseline of the
-performance benchmark. Timing is the sampled-data semantics of DESIGN.md, in Gauss-Seidel order:
+performance benchmark. Timing is sampled-data (docs/master.md), in Gauss-Seidel order:
 at t_k = k h (snapped to the FMUs' 1 ns grid) the controller samples theta(t_k), p_L(t_k) and
 returns u_k; the plant then integrates [t_k, t_k + h] with u_k held. Row k of the record holds
 the values at t_k.

@@ -48,7 +48,7 @@ PAPER: dict[tuple[str, str, str], float] = {
     ("fast", "rbf_smc", "max_deg"): 0.0621,
     ("fast", "pid", "max_deg"): 0.5364,
 }
-# Issue 5's acceptance bounds.
+# The acceptance bounds of the reproduction.
 CHATTERING_MAX_V = 0.02
 ARC_BOUNDS = {  # (plant, scenario) -> max M_e [deg]
     ("smooth", "slow"): 0.03,
@@ -187,7 +187,7 @@ def step_checks(summaries: Summaries, order: str = "gs") -> list[Check]:
 
 
 def check_list(summaries: Summaries, runs: Sequence[Outcome], order: str = "gs") -> list[Check]:
-    """Issue 5's acceptance list on the runs of ``order``: every run finite (both plants, four
+    """The acceptance list on the runs of ``order``: every run finite (both plants, four
     controllers, two trajectories), then ``step_checks``."""
     mine = [o for o in runs if o.task.order == order]
     bad = [f"{o.task.label()}: {o.error or 'non-finite metric'}" for o in mine if not o.finite]

@@ -1,5 +1,5 @@
 """Write SSD and SSV files and pack ``.ssp`` packages in the one form that fmpy, libcosim and
-ecos all load (DESIGN.md, "SSP"; /work/shared/examples/minimal-ssp):
+ecos all load (docs/master.md; tests/cosim/data/minimal-ssp is a two-component example):
 
 - SSP version 1.0, the namespaces bound to exactly the prefixes ``ssd``, ``ssc``, ``ssv`` and
   ``osp`` (libcosim and ecos read prefixes literally);

@@ -19,7 +19,7 @@ term, the oil spring p_L'' = -(4 beta_e D_m / V_t) theta''.
     .venv/bin/python scripts/delay_study.py eso_bc taylor eso-model eso-state eso-held-u eso-law
     .venv/bin/python scripts/delay_study.py pid taylor extrapolate
     .venv/bin/python scripts/delay_study.py arc gs arx model --metrics
-    .venv/bin/python scripts/delay_study.py arc_plain gs none arx model --metrics  # session 3's ARC
+    .venv/bin/python scripts/delay_study.py arc_plain gs none arx model --metrics  # plain est.
     .venv/bin/python scripts/delay_study.py arc model taylor held-u held-u-only
     .venv/bin/python scripts/delay_study.py eso_bc held-u-only preview
     .venv/bin/python scripts/delay_study.py arc oracle-own-u oracle-theta oracle-p arx
@@ -50,7 +50,7 @@ H = 1e-3
 
 
 def plain_arc(**parameters: float) -> ArcController:
-    """The ARC with the plain differentiator (27), kappa1 = 10 ms (the default until session 4)."""
+    """The ARC with the plain differentiator (27), kappa1 = 10 ms (the plain estimator)."""
     return ArcController(**(parameters | PLAIN_VELOCITY_FORM))
 
 

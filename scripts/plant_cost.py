@@ -1,4 +1,4 @@
-"""Cost and accuracy of the plant FMU's integrator (issue 2): microseconds per 1 ms doStep under
+"""Cost and accuracy of the plant FMU's integrator: microseconds per 1 ms doStep under
 fmpy (median and p99 of a 10 s run with u = 2 sin(2 pi t) V, disturbances on), and the max
 |theta| error of the default tolerance against rel_tol = 1e-12 over 2 s. With --stiffness: the
 integrator's trial steps per 1 ms step (mean and worst of 300 steps, 20 beyond the limit,

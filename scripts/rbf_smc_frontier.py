@@ -6,7 +6,7 @@ proportional reaching gain eta2 of (43), the Lipschitz constant L of the differe
 (gains ``levant_gains(3, L)``), its internal sub-steps per sample and the boundary layer phi of
 the switching term (0: the printed sgn). Each line is one grid point
 over the four cases (slow/fast x c_f = 0/100): M_e [deg] per case, the largest mu_e, the largest
-chattering index [V] and max |u| [V]; ``met`` marks the points within issue 17's targets (slow
+chattering index [V] and max |u| [V]; ``met`` marks the points within the RBF-SMC's targets (slow
 M_e <= 0.8 deg, fast <= 0.9 deg, chattering <= 0.02 V). ``--order jacobi`` runs the loop with one
 step of delay, ``--delay-compensation`` 1 or 2 with the FMUs' compensation
 (controller_fmu/delay.py). Example (docs/deviations.md, "RBF-SMC"):

@@ -1,4 +1,4 @@
-"""The same laws at smaller communication steps (issue 4's sampling evidence), 0-20 s by default.
+"""The same laws at smaller communication steps (docs/deviations.md, sampling), 0-20 s by default.
 
 Runs each controller core with the plant core in a plain Gauss-Seidel loop at ``--step``,
 records e1 and u every 1 ms (so the chattering index stays comparable with the 1 kHz runs and a

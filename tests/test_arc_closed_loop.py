@@ -244,7 +244,7 @@ def test_the_same_law_meets_the_targets_when_the_step_allows_its_reaching_gain(
 def test_rbf_smc_beats_pid_at_the_step_where_its_reaching_gain_fits(
     scenario: str, c_f: float
 ) -> None:
-    """Issue 4's ordering RBF-SMC < PID: over this first second the PID is ahead of the 1 kHz
+    """The paper's ordering RBF-SMC < PID: over this first second the PID is ahead of the 1 kHz
     RBF-SMC (0.30 against 0.43 deg slow; over 0-20 s the RBF-SMC is 7 % behind on the slow
     trajectory and 4 % ahead on the fast one); at 10 us the step-bound gains (eta2 = 1/(4T), phi =
     eta1/eta2) with the plain ARC's (27) scaled by L T^2 (1.5e5 rad/s4 at 1 ms, 10 sub-steps) are

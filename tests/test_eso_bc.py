@@ -34,7 +34,7 @@ def test_closed_loop_is_bounded_accurate_and_smooth(scenario: str, c_f: float) -
 
 
 def test_slow_max_error_on_true_friction_is_within_twice_the_paper() -> None:
-    """Issue 4's target: M_e <= 0.063 deg (the paper's 0.0315 twice) on the c_f = 0 plant."""
+    """The target: M_e <= 0.063 deg (the paper's 0.0315 twice) on the c_f = 0 plant."""
     assert closed_loop("slow", 0.0)["max_deg"] <= 0.063
 
 

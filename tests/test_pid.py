@@ -32,7 +32,7 @@ def test_slow_trajectory_is_tracked_without_chattering(c_f: float) -> None:
 
 
 def test_slow_pid_on_true_friction_is_within_30_percent_of_the_paper() -> None:
-    """Checks plant and PID together (issue 4): M_e, mu_e, sigma_e of Table 3 within 30 %."""
+    """Checks plant and PID together: M_e, mu_e, sigma_e of Table 3 within 30 %."""
     m = closed_loop("slow", 0.0, stop_time=20.0)
     for key, paper in PAPER_SLOW.items():
         assert abs(m[key] - paper) <= 0.3 * paper, (key, m[key], paper)

@@ -1,6 +1,6 @@
 """The RBF-SMC (Section 5.1 item 2) in closed loop with the plant core at 1 kHz (no FMI).
 
-Issue 17's targets: M_e <= 0.8 deg (slow) and 0.9 deg (fast), chattering index <= 0.02 V on
+The RBF-SMC's targets: M_e <= 0.8 deg (slow) and 0.9 deg (fast), chattering index <= 0.02 V on
 both plants in Gauss-Seidel order; in Jacobi order with the delay compensation, M_e within 1.5x
 of Gauss-Seidel's and the same chattering limit. Measured over 0-20 s
 (`.venv/bin/python scripts/delay_study.py rbf_smc gs none arx model --metrics --stop 20`):
