@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from controller_fmu.delay import OneStepAhead
 from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
 
@@ -21,6 +22,24 @@ class ControllerCore(Protocol):
     def step(self, t: float, theta: float, p_L: float) -> float: ...
 
     def diagnostics(self) -> dict[str, float]: ...
+
+
+class Compensated:
+    """A core with the one-step-ahead delay compensation of controller_fmu/delay.py, as the FMUs
+    run it at a fixed communication step ``h``, behind the ``ControllerCore`` interface (predictor
+    "arx" is ``delay_compensation`` = 1, "model" 2)."""
+
+    def __init__(
+        self, core: ControllerCore, predictor: str, h: float = 1e-3, forgetting: float = 0.999
+    ) -> None:
+        self.ahead = OneStepAhead(core, predictor, forgetting)
+        self.h = h
+
+    def step(self, t: float, theta: float, p_L: float) -> float:
+        return self.ahead.step(t, theta, p_L, self.h)
+
+    def diagnostics(self) -> dict[str, float]:
+        return self.ahead.diagnostics()
 
 
 def run_closed_loop(

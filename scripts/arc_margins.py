@@ -43,7 +43,7 @@ from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.monolithic import Compensated, run_closed_loop
 from plant_fmu.model import EhssPlant
 from plant_fmu.parameters import PLANT_PARAMETERS
 
@@ -144,26 +144,13 @@ class Run(NamedTuple):
     gains: tuple[tuple[str, float], ...] = ()
 
 
-class Compensated:
-    """A core with the delay compensation of controller_fmu/delay.py, as the FMU runs it."""
-
-    def __init__(self, core: Any, predictor: str) -> None:
-        self.ahead = OneStepAhead(core, predictor)
-
-    def step(self, t: float, theta: float, p_L: float) -> float:
-        return self.ahead.step(t, theta, p_L, H)
-
-    def diagnostics(self) -> dict[str, float]:
-        return self.ahead.diagnostics()
-
-
 def run(job: Run) -> tuple[float, float]:
     """M_e [deg] of the true theta and the chattering index [V]; inf where the run fails."""
     plant = EhssPlant(c_f=job.c_f, **dict(job.plant))
     gains = dict(job.gains) if job.controller == "ARC" else {}
     core = CONTROLLERS[job.controller](**(SCENARIOS[job.scenario] | gains))
     if job.compensation:
-        core = Compensated(core, OneStepAhead.PREDICTORS[job.compensation - 1])
+        core = Compensated(core, OneStepAhead.PREDICTORS[job.compensation - 1], H)
     try:
         record = run_closed_loop(plant, core, job.stop, H, order=job.order)
     except FloatingPointError:  # the plant integrator gives up under a limit cycle

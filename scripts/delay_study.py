@@ -42,6 +42,7 @@ from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
+from ehss.monolithic import Compensated as FmuCompensation
 from ehss.monolithic import run_closed_loop
 from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
@@ -206,19 +207,6 @@ class Oracle:
         return self.core.diagnostics()
 
 
-class FmuCompensation:
-    """What the FMUs run: ``arx`` is delay_compensation = 1, ``model`` 2 (controller_fmu/delay)."""
-
-    def __init__(self, core: Any, predictor: str, forgetting: float) -> None:
-        self.ahead = OneStepAhead(core, predictor, forgetting)
-
-    def step(self, t: float, theta: float, p_L: float) -> float:
-        return self.ahead.step(t, theta, p_L, H)
-
-    def diagnostics(self) -> dict[str, float]:
-        return self.ahead.diagnostics()
-
-
 class Job(NamedTuple):
     """One run: a controller, a variant, a case, and the study's settings."""
 
@@ -241,7 +229,7 @@ def run_case(job: Job) -> dict[str, float]:
     variant, stop, after = job.variant, job.stop, job.after
     order = "gs" if variant == "gs" else "jacobi"
     if variant in OneStepAhead.PREDICTORS:
-        core = FmuCompensation(core, variant, job.forgetting)
+        core = FmuCompensation(core, variant, H, job.forgetting)
     elif variant.startswith("oracle"):
         core = Oracle(core, plant, variant, job.oracle_error, job.seed)
     elif variant not in ("gs", "none"):

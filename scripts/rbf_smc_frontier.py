@@ -31,7 +31,7 @@ from controller_fmu.delay import OneStepAhead
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.monolithic import Compensated, run_closed_loop
 from plant_fmu.model import EhssPlant
 
 H = 1e-3
@@ -60,19 +60,6 @@ class Job(NamedTuple):
     plant: tuple[tuple[str, float], ...]
 
 
-class Compensated:
-    """The core behind the FMUs' delay compensation (``delay_compensation`` 1 or 2)."""
-
-    def __init__(self, core: RbfSmcController, delay_compensation: int) -> None:
-        self.ahead = OneStepAhead(core, OneStepAhead.PREDICTORS[delay_compensation - 1])
-
-    def step(self, t: float, theta: float, p_L: float) -> float:
-        return self.ahead.step(t, theta, p_L, H)
-
-    def diagnostics(self) -> dict[str, float]:
-        return self.ahead.diagnostics()
-
-
 def gains(point: Point) -> dict[str, float]:
     """The RBF-SMC overrides of one grid point."""
     zeta = levant_gains(3, point.l_theta)
@@ -84,7 +71,7 @@ def run(job: Job) -> dict[str, float]:
     """One closed-loop run's metrics (the error on the true theta, as with noise it must be)."""
     core: Any = RbfSmcController(**(SCENARIOS[job.scenario] | gains(job.point)))
     if job.delay_compensation:
-        core = Compensated(core, job.delay_compensation)
+        core = Compensated(core, OneStepAhead.PREDICTORS[job.delay_compensation - 1], H)
     plant = EhssPlant(c_f=job.c_f, **dict(job.plant))
     try:
         record = run_closed_loop(plant, core, job.stop, H, order=job.order)

@@ -12,11 +12,10 @@ from pathlib import Path
 import pytest
 
 from controller_fmu.arc import ArcController
-from controller_fmu.delay import OneStepAhead
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.monolithic import Compensated, run_closed_loop
 from plant_fmu.model import EhssPlant
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
@@ -32,24 +31,11 @@ STOP = 2.0
 DELAY_STOP = 3.0  # past the start, whose chattering in Jacobi order is above the run's mean
 
 
-class Compensated:
-    """The core with delay_compensation = 1 (the learned predictor), as the FMU runs it."""
-
-    def __init__(self, core: ArcController) -> None:
-        self.ahead = OneStepAhead(core, "arx")
-
-    def step(self, t: float, theta: float, p_L: float) -> float:
-        return self.ahead.step(t, theta, p_L, 1e-3)
-
-    def diagnostics(self) -> dict[str, float]:
-        return self.ahead.diagnostics()
-
-
 def run(
     gains: dict, plant: dict, order: str = "gs", c_f: float = 0.0, stop: float = STOP
 ) -> dict[str, float]:
     core = ArcController(**(SCENARIOS["slow"] | gains))
-    controller = Compensated(core) if order == "jacobi" else core
+    controller = Compensated(core, "arx") if order == "jacobi" else core
     record = run_closed_loop(EhssPlant(c_f=c_f, **plant), controller, stop, order=order)
     return tracking_metrics(record["theta_true"] - record["theta_ref"], record["u"])
 

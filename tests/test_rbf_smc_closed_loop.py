@@ -17,7 +17,7 @@ from controller_fmu.delay import OneStepAhead
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
 from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.monolithic import Compensated, run_closed_loop
 from plant_fmu.model import EhssPlant
 
 H = 1e-3
@@ -25,19 +25,6 @@ STOP = 4.0  # one period of the slow reference, four of the fast one
 TARGET_DEG = {"slow": 0.8, "fast": 0.9}
 CHATTERING_LIMIT_V = 0.02
 CASES = [("slow", 0.0), ("slow", 100.0), ("fast", 0.0), ("fast", 100.0)]
-
-
-class Compensated:
-    """The core behind the FMUs' delay compensation (``delay_compensation`` 1 or 2)."""
-
-    def __init__(self, core: RbfSmcController, delay_compensation: int) -> None:
-        self.ahead = OneStepAhead(core, OneStepAhead.PREDICTORS[delay_compensation - 1])
-
-    def step(self, t: float, theta: float, p_L: float) -> float:
-        return self.ahead.step(t, theta, p_L, H)
-
-    def diagnostics(self) -> dict[str, float]:
-        return self.ahead.diagnostics()
 
 
 def metrics(
@@ -49,7 +36,11 @@ def metrics(
     **overrides: float,
 ) -> dict[str, float]:
     core = RbfSmcController(**(SCENARIOS[scenario] | overrides))
-    controller = Compensated(core, delay_compensation) if delay_compensation else core
+    controller = (
+        Compensated(core, OneStepAhead.PREDICTORS[delay_compensation - 1], H)
+        if delay_compensation
+        else core
+    )
     record = run_closed_loop(EhssPlant(c_f=c_f), controller, stop, H, order=order)
     return tracking_metrics(record["e1"], record["u"])
 
