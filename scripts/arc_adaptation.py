@@ -15,12 +15,11 @@ sampled p_L and the command held over the interval. ``--png`` writes the figure.
 
 from __future__ import annotations
 
-import argparse
 import math
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from study_runner import run_all, study_parser
 
 from controller_fmu.arc import ArcController
 from controller_fmu.trajectories import SCENARIOS
@@ -55,23 +54,17 @@ def run(job: tuple[float, float, float]) -> dict[str, np.ndarray | float]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (10)")
+    parser = study_parser(__doc__, stop=10.0, jobs=2)
     parser.add_argument("--factors", type=float, nargs="+", default=[1.0, 1.5, 2.0])
     parser.add_argument(
         "--rates", type=float, nargs="*", default=[], help="further gamma_g2 values to run"
     )
     parser.add_argument("--png", type=Path, help="write the figure here")
-    parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
     default_rate = ArcController().params["gamma_g2"]
     rates = [default_rate, 0.0, *args.rates]
     jobs = [(f, r, args.stop) for f in args.factors for r in rates]
-    if args.jobs <= 1:
-        results = {job: run(job) for job in jobs}
-    else:
-        with ProcessPoolExecutor(args.jobs) as pool:
-            results = dict(zip(jobs, pool.map(run, jobs), strict=True))
+    results = dict(zip(jobs, run_all(run, jobs, args.jobs), strict=True))
     print(
         f"slow, c_f = 0, 0-{args.stop:g} s: g2_hat / g2 at t = 0 and over the last second, the "
         "share of the gap the networks close, M_e [deg], chattering [V]"

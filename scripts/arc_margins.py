@@ -36,6 +36,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any, NamedTuple
 
 import numpy as np
+from study_runner import assignments, study_parser
 
 from controller_fmu.arc import ArcController
 from controller_fmu.delay import OneStepAhead
@@ -366,14 +367,13 @@ SECTIONS = {
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = study_parser(__doc__, stop=10.0, jobs=2)
     parser.add_argument(
         "--only",
         nargs="+",
         choices=list(SECTIONS),
         default=[name for name in SECTIONS if name != "frontier"],
     )
-    parser.add_argument("--stop", type=float, default=10.0, help="delay, noise, gain [s] (10)")
     parser.add_argument("--stop-nominal", type=float, default=20.0, help="nominal [s] (20)")
     parser.add_argument("--factors", type=float, nargs="+", default=list(FACTORS))
     parser.add_argument(
@@ -383,7 +383,6 @@ def main(argv: list[str] | None = None) -> None:
         default=1,
         help="the ARC's delay_compensation in the gain criterion's Jacobi runs (1)",
     )
-    parser.add_argument("--jobs", type=int, default=2, help="worker processes (2)")
     parser.add_argument(
         "--l-theta", type=float, metavar="L", help="(27)'s gains from one Lipschitz L [rad/s4]"
     )
@@ -391,14 +390,10 @@ def main(argv: list[str] | None = None) -> None:
         "--set", action="append", default=[], metavar="NAME=VALUE", help="an ARC parameter"
     )
     args = parser.parse_args(argv)
-    try:
-        gains = tuple((k, float(v)) for k, v in (item.split("=", 1) for item in args.set))
-        if args.l_theta:
-            zeta = levant_gains(3, args.l_theta)
-            gains += tuple((f"zeta{i + 1}", g) for i, g in enumerate(zeta))
-        ArcController(**dict(gains))
-    except ValueError as exc:
-        parser.error(f"--set: {exc}")
+    zeta = levant_gains(3, args.l_theta) if args.l_theta else ()
+    extra = {f"zeta{i + 1}": g for i, g in enumerate(zeta)}
+    checked = assignments(parser, "--set", args.set, lambda g: ArcController(**g), extra)
+    gains = tuple(checked.items())
     for name in args.only:
         SECTIONS[name](args, gains)
 

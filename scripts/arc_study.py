@@ -19,12 +19,10 @@ index, then the controller core's step cost. Example:
 
 from __future__ import annotations
 
-import argparse
-import statistics
-import time
 from typing import Any
 
 import numpy as np
+from study_runner import assignments, step_cost, study_parser
 
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import (
@@ -135,17 +133,12 @@ def print_trace(
     )
 
 
-def step_cost(cls: type, gains: dict, n: int = 5000) -> tuple[float, float]:
+def core_step_cost(cls: type, gains: dict, n: int = 5000) -> tuple[float, float]:
     """Median and p99 of one core step [us], fed the samples of a recorded closed-loop run."""
     record = run_closed_loop(EhssPlant(c_f=0.0), cls(**(SCENARIOS["fast"] | gains)), n * 1e-3)
-    controller = cls(**(SCENARIOS["fast"] | gains))
-    costs = []
-    for t, theta, p_l in zip(record["time"], record["theta"], record["p_L"], strict=True):
-        t0 = time.perf_counter()
-        controller.step(float(t), float(theta), float(p_l))
-        costs.append((time.perf_counter() - t0) * 1e6)
-    costs.sort()
-    return statistics.median(costs), costs[int(0.99 * (len(costs) - 1))]
+    columns = (record[name].tolist() for name in ("time", "theta", "p_L"))
+    samples = zip(*columns, strict=True)
+    return step_cost(cls(**(SCENARIOS["fast"] | gains)), samples)
 
 
 def print_table(
@@ -178,8 +171,7 @@ def print_table(
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    parser = study_parser(__doc__, stop=20.0)
     parser.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     parser.add_argument("--rbf-smc", action="store_true", help="study the RBF-SMC configuration")
     parser.add_argument(
@@ -227,15 +219,8 @@ def main(argv: list[str] | None = None) -> None:
     cls = RbfSmcController if args.rbf_smc else ArcController
     name = "RBF-SMC" if args.rbf_smc else "ARC"
     print(f"paper, slow trajectory, proposed controller: M_e = {PAPER_SLOW_MAX_DEG} deg")
-    overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
-    try:
-        for item in args.plant:
-            if "=" not in item:
-                raise ValueError(f"expected NAME=VALUE, not {item!r}")
-        plant = {k: float(v) for k, v in (item.split("=", 1) for item in args.plant)}
-        EhssPlant(**plant)
-    except ValueError as exc:
-        parser.error(f"--plant: {exc}")
+    overrides = assignments(parser, "--set", args.set, lambda g: cls(**g))
+    plant = assignments(parser, "--plant", args.plant, lambda p: EhssPlant(**p))
     if plant:
         print(f"plant parameters in every run: {plant}")
     if args.l_theta:
@@ -275,9 +260,9 @@ def main(argv: list[str] | None = None) -> None:
             PRINTED_ARC | {"sigma_from_model": 0},
         )
     if not args.no_cost:
-        median, p99 = step_cost(cls, {})
+        median, p99 = core_step_cost(cls, {})
         print(f"\n{name} core step cost: median {median:.1f} us, p99 {p99:.1f} us")
-        median, p99 = step_cost(cls, PRINTED_ARC)
+        median, p99 = core_step_cost(cls, PRINTED_ARC)
         print(f"{name} core step cost, printed gains: median {median:.1f} us, p99 {p99:.1f} us")
 
 

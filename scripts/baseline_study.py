@@ -7,16 +7,14 @@ over the start (0-0.5 s) and after it. Where an issue-4 target is missed at 1 ms
 0.5 ms and 0.1 ms (metrics taken on the 1 ms grid, so the chattering index stays comparable).
 Then each core's step cost.
 
-    .venv/bin/python scripts/baseline_study.py [--stop-time 20] [--jobs 2]
+    .venv/bin/python scripts/baseline_study.py [--stop 20] [--jobs 2]
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import statistics
-import time
-from concurrent.futures import ProcessPoolExecutor
+
+from study_runner import run_all, step_cost, study_parser
 
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
@@ -91,46 +89,37 @@ def table(results: dict[tuple, dict[str, float]], step: float) -> list[tuple]:
     return missed
 
 
-def step_cost(name: str, samples: int = 20000) -> tuple[float, float]:
-    """Median and 99th percentile of one controller step [us] on a closed-loop-like input."""
-    controller = CONTROLLERS[name](**SCENARIOS["slow"])
-    costs = []
-    for k in range(samples):
-        t = k * 1e-3
-        theta, p_L = 0.3 * (1.0 - math.cos(t)), 2e6 * math.sin(math.pi * t)
-        start = time.perf_counter_ns()
-        controller.step(t, theta, p_L)
-        costs.append(time.perf_counter_ns() - start)
-    costs.sort()
-    return statistics.median(costs) / 1e3, costs[int(0.99 * len(costs))] / 1e3
+def closed_loop_like(samples: int = 20000) -> list[tuple[float, float, float]]:
+    """(t, theta, p_L) of a closed-loop-like input for the step cost, 1 ms apart."""
+    return [
+        (k * 1e-3, 0.3 * (1.0 - math.cos(k * 1e-3)), 2e6 * math.sin(math.pi * k * 1e-3))
+        for k in range(samples)
+    ]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--stop-time", type=float, default=20.0, help="run length [s]")
-    parser.add_argument("--jobs", type=int, default=2, help="parallel processes")
-    args = parser.parse_args()
+def main(argv: list[str] | None = None) -> None:
+    parser = study_parser(__doc__, stop=20.0, jobs=2)
+    args = parser.parse_args(argv)
     cases = [
-        (name, scenario, c_f, 1e-3, args.stop_time)
+        (name, scenario, c_f, 1e-3, args.stop)
         for name in CONTROLLERS
         for scenario in SCENARIOS
         for c_f in (0.0, 100.0)
     ]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        results = dict(pool.map(run, cases))
-        missed = table(results, 1e-3)
-        if missed:
-            finer = [
-                (name, scenario, c_f, step, args.stop_time)
-                for step in (5e-4, 1e-4)
-                for name, scenario, c_f in missed
-            ]
-            fine = dict(pool.map(run, finer))
-            for step in (5e-4, 1e-4):
-                table(fine, step)
+    results = dict(run_all(run, cases, args.jobs))
+    missed = table(results, 1e-3)
+    if missed:
+        finer = [
+            (name, scenario, c_f, step, args.stop)
+            for step in (5e-4, 1e-4)
+            for name, scenario, c_f in missed
+        ]
+        fine = dict(run_all(run, finer, args.jobs))
+        for step in (5e-4, 1e-4):
+            table(fine, step)
     print("\nstep cost (one controller step, this machine)")
     for name in CONTROLLERS:
-        median, p99 = step_cost(name)
+        median, p99 = step_cost(CONTROLLERS[name](**SCENARIOS["slow"]), closed_loop_like())
         print(f"{name:10} median {median:6.1f} us   p99 {p99:6.1f} us")
 
 

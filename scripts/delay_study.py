@@ -34,6 +34,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any, NamedTuple
 
 import numpy as np
+from study_runner import study_parser
 
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM
@@ -265,13 +266,12 @@ def _job(
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = study_parser(__doc__, stop=10.0)
     parser.add_argument("controller", choices=sorted(CORES))
     variants = ["gs", "none", *OneStepAhead.PREDICTORS, *PREDICTORS, "eso-held-u", "eso-law"]
     variants += ["held-u", "held-u-only", "preview", "full-jerk", "p-second"]
     variants += ["oracle", "oracle-own-u", "oracle-theta", "oracle-p"]
     parser.add_argument("variants", nargs="+", choices=variants)
-    parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
     parser.add_argument(
         "--after", type=float, default=0.5, help="also M_e over t >= AFTER [s] (default 0.5)"
     )
@@ -302,6 +302,8 @@ def main(argv: list[str] | None = None) -> None:
         help="one line per case: M_e, mu_e, sigma_e, max |u|, chattering",
     )
     args = parser.parse_args(argv)
+    if not 0.0 <= args.after < args.stop:
+        parser.error(f"--after must lie in [0, --stop), not {args.after:g} (--stop {args.stop:g})")
     cases = [(s, c_f) for s in ("slow", "fast") for c_f in (0.0, 100.0)]
     if args.metrics:
         _print_metrics(args, cases)

@@ -9,8 +9,9 @@ runs import modules and fill caches once). Linux only.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
+
+from study_runner import study_parser
 
 from ehss.master import simulate_ssp
 
@@ -38,12 +39,13 @@ def measure(ssp: Path, runs: int, stop: float, report: set[int]) -> list[tuple[i
     return rows
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None) -> None:
+    parser = study_parser(__doc__, stop=0.01)
     parser.add_argument("ssp", type=Path)
     parser.add_argument("--runs", type=int, default=1000)
-    parser.add_argument("--stop", type=float, default=0.01)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    if args.runs <= 10:
+        parser.error(f"--runs must exceed 10 (the growth is measured from run 10), not {args.runs}")
     report = {1, 10, args.runs} | {r for r in range(100, args.runs + 1, 100)}
     rows = measure(args.ssp, args.runs, args.stop, report)
     print("run  rss_mb  maps")

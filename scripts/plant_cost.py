@@ -1,20 +1,21 @@
 """Cost and accuracy of the plant FMU's integrator: microseconds per 1 ms doStep under
-fmpy (median and p99 of a 10 s run with u = 2 sin(2 pi t) V, disturbances on), and the max
-|theta| error of the default tolerance against rel_tol = 1e-12 over 2 s. With --stiffness: the
+fmpy (median and p99 of a ``--stop`` s run, 10 by default, with u = 2 sin(2 pi t) V,
+disturbances on), and the max |theta| error of the default tolerance against rel_tol = 1e-12 over
+2 s (or ``--stop`` if shorter). With --stiffness: the
 integrator's trial steps per 1 ms step (mean and worst of 300 steps, 20 beyond the limit,
 u = 5 sin(2 pi t) V) for parameter sets towards the stiffness limit of plant_fmu/stiffness.py,
 and their largest rate.
 
-    .venv/bin/python scripts/plant_cost.py [--fmu fmus/EhssPlant.fmu] [--stiffness]
+    .venv/bin/python scripts/plant_cost.py [--fmu fmus/EhssPlant.fmu] [--stop 10] [--stiffness]
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 
 import numpy as np
+from study_runner import study_parser
 
 from ehss.fmu_instance import instance
 from fmu_support.timegrid import snapped_interval
@@ -105,21 +106,21 @@ def stiffness_table() -> None:
         print(f"| {label} | {rate:.3g} | {trial_steps(steps, **params)} |")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    parser = study_parser(__doc__, stop=10.0)
     parser.add_argument("--fmu", default="fmus/EhssPlant.fmu")
     parser.add_argument("--stiffness", action="store_true", help="trial steps near the limit")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if args.stiffness:
         stiffness_table()
         return
     print("| c_f [s/rad] | doStep median [us] | doStep p99 [us] | max error vs 1e-12 [rad] |")
     print("| --- | --- | --- | --- |")
     for c_f in (0.0, 100.0):
-        us = fmu_step_times(args.fmu, c_f)
+        us = fmu_step_times(args.fmu, c_f, args.stop)
         print(
             f"| {c_f:g} | {np.median(us):.1f} | {np.percentile(us, 99):.1f} | "
-            f"{core_error(c_f):.2e} |"
+            f"{core_error(c_f, min(2.0, args.stop)):.2e} |"
         )
 
 

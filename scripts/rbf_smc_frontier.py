@@ -19,12 +19,11 @@ step of delay, ``--delay-compensation`` 1 or 2 with the FMUs' compensation
 
 from __future__ import annotations
 
-import argparse
 import itertools
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any, NamedTuple
 
 import numpy as np
+from study_runner import assignments, run_all, study_parser
 
 from controller_fmu.arc import RbfSmcController
 from controller_fmu.delay import OneStepAhead
@@ -96,8 +95,7 @@ def line(point: Point, metrics: list[dict[str, float]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--stop", type=float, default=5.0, help="stop time [s] (default 5)")
+    parser = study_parser(__doc__, stop=5.0, jobs=1)
     parser.add_argument(
         "--eta2", type=float, nargs="+", default=[1000.0, 2000.0, 3000.0, 4000.0, 6000.0]
     )
@@ -126,13 +124,8 @@ def main(argv: list[str] | None = None) -> None:
         metavar="NAME=VALUE",
         help="a plant parameter for every run: theta_noise=1e-6 (rad), ...",
     )
-    parser.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     args = parser.parse_args(argv)
-    try:
-        plant = tuple((k, float(v)) for k, v in (item.split("=", 1) for item in args.plant))
-        EhssPlant(**dict(plant))
-    except ValueError as exc:
-        parser.error(f"--plant: {exc}")
+    plant = tuple(assignments(parser, "--plant", args.plant, lambda p: EhssPlant(**p)).items())
     print(
         f"RBF-SMC frontier, 0-{args.stop:g} s at 1 ms, order {args.order}, delay_compensation "
         f"{args.delay_compensation}" + (f", plant {dict(plant)}" if plant else "")
@@ -150,10 +143,9 @@ def main(argv: list[str] | None = None) -> None:
         for p in points
         for s, c_f in CASES
     ]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        results = pool.map(run, jobs)
-        for p in points:
-            print(line(p, [next(results) for _ in CASES]), flush=True)
+    results = run_all(run, jobs, args.jobs)
+    for p in points:
+        print(line(p, [next(results) for _ in CASES]), flush=True)
 
 
 if __name__ == "__main__":

@@ -13,9 +13,10 @@ controller and predictor (``arx`` is delay_predictor = 1, ``model`` 2; ``default
 
 from __future__ import annotations
 
-import argparse
 from concurrent.futures import ProcessPoolExecutor
 from typing import NamedTuple
+
+from study_runner import study_parser
 
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.delay import OneStepAhead
@@ -70,12 +71,11 @@ def run_case(job: Job) -> tuple[dict[str, float], int | None]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = study_parser(__doc__, stop=10.0)
     parser.add_argument("controllers", nargs="+", choices=sorted(CORES))
     parser.add_argument(
         "--predictors", nargs="+", default=["default"], choices=["default", "arx", "model"]
     )
-    parser.add_argument("--stop", type=float, default=10.0, help="stop time [s] (default 10)")
     args = parser.parse_args(argv)
     print(
         "per case (slow c_f=0, slow 100, fast 0, fast 100): M_e GS / Jacobi [deg], ratio; "

@@ -13,9 +13,9 @@ L T^2 fixed); ESO-BC and PID are unchanged (they have no step-bound gain). Examp
 
 from __future__ import annotations
 
-import argparse
 import time
-from concurrent.futures import ProcessPoolExecutor
+
+from study_runner import run_all, study_parser
 
 from controller_fmu.arc import ArcController, RbfSmcController
 from controller_fmu.arc_parameters import step_scaled_gains
@@ -51,16 +51,14 @@ def run_case(job: tuple[str, str, float, float, float]) -> tuple[tuple, dict, fl
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = study_parser(__doc__, stop=20.0, jobs=2)
     parser.add_argument("--step", type=float, required=True, help="communication step [s]")
-    parser.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     parser.add_argument(
         "--controllers",
         nargs="+",
         default=["RBF-SMC", "ESO-BC", "PID"],
         choices=["ARC", "RBF-SMC", "ESO-BC", "PID"],
     )
-    parser.add_argument("--jobs", type=int, default=2, help="parallel processes")
     args = parser.parse_args(argv)
     jobs = [
         (name, scenario, c_f, args.step, args.stop)
@@ -68,14 +66,13 @@ def main(argv: list[str] | None = None) -> None:
         for scenario in ("slow", "fast")
         for c_f in (0.0, 100.0)
     ]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for (name, scenario, c_f, step, _), m, wall in pool.map(run_case, jobs):
-            print(
-                f"{name:8s} {scenario} c_f={c_f:5.0f} step={step:g}: M_e {m['max_deg']:.4f} "
-                f"mu_e {m['mean_deg']:.4f} sigma_e {m['std_deg']:.4f} "
-                f"chattering {m['chattering_v']:.4f} max|u| {m['max_abs_u']:.2f} ({wall:.0f} s)",
-                flush=True,
-            )
+    for (name, scenario, c_f, step, _), m, wall in run_all(run_case, jobs, args.jobs):
+        print(
+            f"{name:8s} {scenario} c_f={c_f:5.0f} step={step:g}: M_e {m['max_deg']:.4f} "
+            f"mu_e {m['mean_deg']:.4f} sigma_e {m['std_deg']:.4f} "
+            f"chattering {m['chattering_v']:.4f} max|u| {m['max_abs_u']:.2f} ({wall:.0f} s)",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -24,7 +24,6 @@ and 1e-7 against its converged solution (1 ms, rel_tol 1e-10).
 
 from __future__ import annotations
 
-import argparse
 import subprocess
 import sys
 import tempfile
@@ -35,6 +34,8 @@ from fmpy import read_model_description
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from study_runner import study_parser  # noqa: E402
 
 from ehss.reference import REFERENCE_DIR, write_csv  # noqa: E402
 from ehss.validate import (  # noqa: E402
@@ -187,8 +188,8 @@ def plant_steps(fmus: Path) -> list[str]:
     return lines
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None) -> None:
+    parser = study_parser(__doc__)
     parser.add_argument("--fmus", default=str(ROOT / "fmus"), help="folder of the built FMUs")
     parser.add_argument("--models", nargs="+", default=list(PARAMETERS), choices=list(PARAMETERS))
     parser.add_argument("--parameters", nargs="+", help="only these (default: all of the model)")
@@ -198,7 +199,7 @@ def main() -> None:
     parser.add_argument(
         "--plant-steps", action="store_true", help="only the plant's step and rel_tol table"
     )
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if args.plant_steps:
         print("\n".join(plant_steps(Path(args.fmus))))
         return
