@@ -349,8 +349,8 @@ PRINTED_SURFACE: dict[str, float] = {
 }
 
 # Section 5.1 item 2: RBF-SMC = the same networks and parameters without the observers, the
-# printed surface (lambda = 1000, k = 150) and eta1 = 1500 (docs/deviations.md, "RBF-SMC: eta2,
-# phi and its differentiator (27)"). It keeps the plain (27): the known input x3 + f1_hat is the d1
+# printed surface (lambda = 1000, k = 150) and eta1 = 1500 (docs/deviations.md, "RBF-SMC: the
+# configuration" and after). It keeps the plain (27): the known input x3 + f1_hat is the d1
 # observer's model, and the RBF-SMC has no observers (kappa1, kappa2 matter only to the observers
 # its delay compensation runs beside it). Its (27) has its own Lipschitz constant: L bounds
 # theta^(4) of the motion the loop tracks, the fast reference's |x1d^(4)| <= 552 rad/s4 rounded
@@ -375,8 +375,8 @@ RBF_SMC: dict[str, float] = (
 
 
 def step_scaled_gains(step: float, params: Mapping[str, float]) -> dict[str, float]:
-    """The step-bound gains for a communication step ``step`` [s] (docs/deviations.md, "Sampling
-    evidence") of a controller whose 1 ms parameters are ``params``: the sampled reaching law's
+    """The step-bound gains for a communication step ``step`` [s] (docs/studies.md, "ARC: smaller
+    steps") of a controller whose 1 ms parameters are ``params``: the sampled reaching law's
     eta2 = 1/(4T) with phi scaled as 1/eta2 (the switching term's slope eta1/phi keeps its ratio
     to eta2), and the differentiator gains for L T^2 fixed at its 1 ms
     value (the same sampling-error scale; L is read back from the last gains, 1.1 L).

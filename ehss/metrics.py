@@ -34,8 +34,8 @@ def start_and_after_max_deg(
     time: np.ndarray, e1_rad: np.ndarray, start: float = START_S
 ) -> tuple[float, float]:
     """max |e1| [deg] over [0, start) and over [start, end] (0 where a span has no sample): the
-    start transient apart from the reversals (docs/deviations.md, "Where the remaining maximum
-    comes from")."""
+    start transient apart from the reversals (docs/studies.md, "ARC: where the remaining
+    maximum comes from")."""
     err = np.abs(np.asarray(e1_rad, dtype=float)) * (180.0 / math.pi)
     early = np.asarray(time, dtype=float) < start
     return (

@@ -154,7 +154,7 @@ def _evidence(sampling: Mapping[str, Any] | None) -> dict[str, str]:
             out[crit] = (
                 f"sampling study (0-{stop:g} s): holds at none of h = {steps} s with the same "
                 "gains; gains bound by the step (eta2 <= 1/(4h) of a sampled reaching law) are not "
-                "rescaled here, see docs/deviations.md, 'Sampling evidence', which rescales them"
+                "rescaled here, see docs/studies.md, 'ARC: smaller steps', which rescales them"
             )
     return out
 
@@ -223,7 +223,7 @@ def _deviation_section(summaries: Summaries, sampling: Mapping[str, Any] | None)
         "are run | [deviations.md](deviations.md#the-friction-the-papers-figures-were-made-with) | "
         f"M_e c_f = 0 / M_e c_f = 100: {', '.join(fric)} |",
         "| Simulation step not stated: 1 kHz sampled-data loop, Gauss-Seidel (no loop delay) | "
-        "DESIGN.md, timing semantics | "
+        "[deviations.md](deviations.md#sampling-1-khz-gauss-seidel-by-default) | "
         f"{step_text}; one step of loop delay (Jacobi / GS): {', '.join(delay)} |",
         f"| Valve saturation u_max = {limit:g} V (the paper gives none) | "
         "[deviations.md](deviations.md#valve-saturation-10-v) | "
@@ -234,7 +234,7 @@ def _deviation_section(summaries: Summaries, sampling: Mapping[str, Any] | None)
         ),
     ]
     for rel, group, heading, measured in deviation_sections():
-        if heading.startswith(("The friction the paper", "Valve saturation")):
+        if heading.startswith(("The friction the paper", "Valve saturation", "Sampling: ")):
             continue
         link = f"[{rel}]({rel}#{_anchor(heading)})"
         cost = (
@@ -271,7 +271,7 @@ def _rbf_smc_section(summaries: Summaries) -> str:
     return (
         f"{verdict}\n\n" + "\n".join(rows) + "\n\n"
         "Why the RBF-SMC is at tenths of a degree at 1 kHz "
-        "([deviations.md](deviations.md#rbf-smc-issue-4-item-1-the-configuration)): without "
+        "([deviations.md](deviations.md#rbf-smc-the-configuration)): without "
         "observers, d1 and d2 of (61) reach its sliding variable unopposed, and d1 twice over: the "
         "law's pressure feedback (lambda + k)(x3 + f1_hat - x1d'') lacks d1_hat, so it pushes back "
         "on the very pressure the load needs against d1, (lambda + k) delta1 = 1.7e6 rad/s3 beside "

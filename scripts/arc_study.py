@@ -46,7 +46,7 @@ class TrueInitialRates:
     (27), (28) start with the true initial rates of the disturbances (61), d1'(0) and d2'(0)
     (the values start at their true 0), or only those of one disturbance (``which`` "d1" or
     "d2"). The rest of the start error is then not the rate states' transient
-    (docs/deviations.md, "Where the remaining maximum comes from")."""
+    (docs/studies.md, "ARC: where the remaining maximum comes from")."""
 
     def __init__(self, controller: ArcController, plant: EhssPlant, which: str = "both") -> None:
         if which not in RATE_CHOICES:

@@ -3,7 +3,7 @@
 For both trajectories (65)-(66), 0-20 s, on the true-friction plant (c_f = 0) and the smoothed
 one (c_f = 100), at the 1 ms communication step: M_e, mu_e, sigma_e (deg), max |u|, mean |du|
 and the chattering index of each core in closed loop with the plant core (Gauss-Seidel), and M_e
-over the start (0-0.5 s) and after it. Where an issue-4 target is missed at 1 ms, the same run at
+over the start (0-0.5 s) and after it. Where a target is missed at 1 ms, the same run at
 0.5 ms and 0.1 ms (metrics taken on the 1 ms grid, so the chattering index stays comparable).
 Then each core's step cost.
 
@@ -46,7 +46,8 @@ def run(case: tuple[str, str, float, float, float]) -> tuple[tuple, dict[str, fl
 
 
 def misses(name: str, scenario: str, c_f: float, m: dict[str, float]) -> list[str]:
-    """The issue-4 targets this run misses (on c_f = 0), and chattering anywhere."""
+    """The targets this run misses (on c_f = 0: ESO-BC slow M_e <= 0.063 deg, PID slow within
+    30 % of the paper), and chattering anywhere."""
     out = []
     if m["chattering_v"] > CHATTER_LIMIT:
         out.append("chattering")

@@ -1,4 +1,4 @@
-"""The readback in both orders (docs/hosts.md, "The readback u_applied").
+"""The readback in both orders (docs/hosts.md, "The readback `u_applied`").
 
 Runs a controller core behind ``controller_fmu.readback.ReadbackLoop`` (what the FMUs run) with
 the plant core in the plain loop (``ehss.monolithic.run_closed_loop(readback=True)``, bit for bit

@@ -1,4 +1,5 @@
-"""The same laws at smaller communication steps (docs/deviations.md, sampling), 0-20 s by default.
+"""The same laws at smaller communication steps, 0-20 s by default (docs/studies.md, "ARC: smaller
+steps").
 
 Runs each controller core with the plant core in a plain Gauss-Seidel loop at ``--step``,
 records e1 and u every 1 ms (so the chattering index stays comparable with the 1 kHz runs and a

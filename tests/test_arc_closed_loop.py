@@ -228,7 +228,7 @@ def test_the_same_law_meets_the_targets_when_the_step_allows_its_reaching_gain(
 ) -> None:
     """At 50 us with the step-bound gains (eta2 = 1/(4T), L T^2 fixed) the default law meets
     every target over the start and the first reversals (0-1 s; over 0-20 s as well, see
-    docs/deviations.md, "Sampling evidence"); at 1 ms it meets three of them (the fixture above)."""
+    docs/studies.md, "ARC: smaller steps"); at 1 ms it meets three of them (the fixture above)."""
     from controller_fmu.arc_parameters import step_scaled_gains
 
     step = 5e-5

@@ -1,4 +1,4 @@
-"""`ehss bench` as a user runs it: the issue-8 JSON schema, and a clean exit."""
+"""`ehss bench` as a user runs it: its JSON schema, and a clean exit."""
 
 from __future__ import annotations
 

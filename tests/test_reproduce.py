@@ -1,5 +1,5 @@
 """The reproduction (ehss.reproduce, ehss.report): the SSP loops in our master equal the core-level
-closed loop bit for bit; the summary files have the issue's format; the check list and the
+closed loop bit for bit; the summary files have their documented format; the check list and the
 documents are written; bad arguments are one readable line; and the full 20 s reproduction
 (marked ``slow``: deselect locally with ``-m "not slow"``; CI runs it)."""
 
