@@ -3,13 +3,14 @@
 The public API, imported lazily (``import ehss`` loads nothing heavy until a name is used):
 
 - ``simulate_ssp(path, order="gs", stop=..., step=..., record=..., overrides=...) -> Result``:
-  one SSP package in our fixed-step master on fmpy (``ehss.master``);
+  one SSP package in our fixed-step master on fmpy (``ehss.cosim.master``);
 - ``Result``: the recorded run, ``result["plant.theta"]``, ``result.time`` (numpy arrays);
 - ``SimulationError``: what a failing run raises, with a sentence naming the FMU and variable;
 - ``open_ssp(path)``: a context manager that extracts a package and yields its ``System``
-  (components, connections, parameter sets; ``ehss.ssp``);
+  (components, connections, parameter sets; ``ehss.cosim.ssp``);
 - ``SspError``: a package that cannot be read;
-- ``validate_fmu``: an FMU's outputs against its shipped reference results (``ehss.validate``).
+- ``validate_fmu``: an FMU's outputs against its shipped reference results
+(``ehss.cosim.validate``).
 """
 
 from __future__ import annotations
@@ -18,12 +19,12 @@ from importlib import import_module
 from typing import Any
 
 _EXPORTS = {
-    "simulate_ssp": "ehss.master",
-    "Result": "ehss.master",
-    "SimulationError": "ehss.master",
-    "open_ssp": "ehss.ssp",
-    "SspError": "ehss.ssp",
-    "validate_fmu": "ehss.validate",
+    "simulate_ssp": "ehss.cosim.master",
+    "Result": "ehss.cosim.master",
+    "SimulationError": "ehss.cosim.master",
+    "open_ssp": "ehss.cosim.ssp",
+    "SspError": "ehss.cosim.ssp",
+    "validate_fmu": "ehss.cosim.validate",
 }
 __all__ = sorted(_EXPORTS)
 

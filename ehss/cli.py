@@ -7,13 +7,13 @@ import os
 import sys
 from pathlib import Path
 
-# the rows of ehss.hosts_report.ROWS
+# the rows of ehss.studies.hosts_report.ROWS
 HOST_ROWS = ("master", "libcosim", "ecos", "ecos-proxy", "ecospy", "master-gs")
 
 
 def _build(args: argparse.Namespace) -> int:
-    from ehss.build import build_all
-    from ehss.packages import build_packages
+    from ehss.components.build import build_all
+    from ehss.components.packages import build_packages
 
     for fmu in build_all(Path(args.out)):
         print(fmu)
@@ -38,9 +38,9 @@ def _assignment(text: str) -> tuple[str, str, float]:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from ehss.master import SimulationError, SimulationInterrupted, simulate_ssp
-    from ehss.names import check_plain_name
-    from ehss.results import write_run
+    from ehss.cosim.master import SimulationError, SimulationInterrupted, simulate_ssp
+    from ehss.files.names import check_plain_name
+    from ehss.studies.results import write_run
 
     overrides: dict[str, dict[str, float]] = {}
     for comp, var, value in args.set or ():
@@ -72,15 +72,15 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from ehss.plots import plot_csv_columns
+    from ehss.files.plots import plot_csv_columns
 
     print(plot_csv_columns(args.csv, args.out))
     return 0
 
 
 def _hosts(args: argparse.Namespace) -> int:
-    from ehss.atomic import atomic_path
-    from ehss.hosts_report import ROWS, compare, disagreements, markdown
+    from ehss.files.atomic import atomic_path
+    from ehss.studies.hosts_report import ROWS, compare, disagreements, markdown
 
     if not args.stop > 0:
         raise ValueError(f"--stop {args.stop!r}: must be positive")
@@ -100,7 +100,7 @@ def _hosts(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from ehss.validate import (
+    from ehss.cosim.validate import (
         Tolerance,
         ValidationError,
         parse_start_values,
@@ -108,13 +108,13 @@ def _validate(args: argparse.Namespace) -> int:
         report,
         validate_fmu,
     )
-    from ehss.validate_report import write_json, write_junit, write_plots
+    from ehss.cosim.validate_report import write_json, write_junit, write_plots
 
     fmu = Path(args.fmu)
     reference = Path(args.reference) if args.reference else None
     try:
         if args.spread:
-            from ehss.validate_spread import measure, write_tolerances
+            from ehss.cosim.validate_spread import measure, write_tolerances
 
             progress = lambda message: print(message, file=sys.stderr)  # noqa: E731
             spread = measure(fmu, reference, progress)
@@ -156,8 +156,8 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _reference(args: argparse.Namespace) -> int:
-    from ehss.reference import check_all, update
-    from ehss.validate import report
+    from ehss.components.reference import check_all, update
+    from ehss.cosim.validate import report
 
     if args.update:
         for path in update(Path(args.fmus)):
@@ -167,7 +167,7 @@ def _reference(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ehss.sweep_report import sweep_and_report
+    from ehss.studies.sweep_report import sweep_and_report
 
     return sweep_and_report(
         Path(args.spec),
@@ -183,7 +183,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from ehss.bench import run_bench, table, write_json
+    from ehss.studies.bench import run_bench, table, write_json
 
     loops = tuple(args.loops.split(",")) if args.loops else None
     kwargs = {"loops": loops} if loops else {}
@@ -195,7 +195,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from ehss.reproduce import regenerate, reproduce
+    from ehss.studies.reproduce import regenerate, reproduce
 
     docs = Path(args.docs) if args.docs else None
     report = (
@@ -348,7 +348,7 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run one command; SIGTERM ends it as Ctrl-C does (temporary folders removed, partial
     results written), with exit status 143 instead of 130."""
-    from ehss.signals import sigterm_as_sigint
+    from ehss.processes.signals import sigterm_as_sigint
 
     args = make_parser().parse_args(argv)
     with sigterm_as_sigint() as terminated:

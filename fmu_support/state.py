@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-# Inside an FMU these packages live in a bundle package (ehss/build.py): trust exactly the
-# modules beside this one, "<bundle>.plant_fmu...", or "plant_fmu..." in the source tree.
+# Inside an FMU these packages live in a bundle package (ehss/components/build.py): trust exactly
+# the modules beside this one, "<bundle>.plant_fmu...", or "plant_fmu..." in the source tree.
 _PREFIX = __name__[: -len("fmu_support.state")]
 TRUSTED_PACKAGES = tuple(_PREFIX + p for p in ("plant_fmu", "controller_fmu", "fmu_support"))
 

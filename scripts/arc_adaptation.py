@@ -24,8 +24,8 @@ import numpy as np
 
 from controller_fmu.arc import ArcController
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from plant_fmu.model import EhssPlant
 from plant_fmu.parameters import PLANT_PARAMETERS
 

@@ -1,7 +1,7 @@
 """The ARC's design criteria in one command: plant-gain margin, loop delay, sensor noise, nominal.
 
 Each criterion runs the plant core and a controller core in the plain closed loop
-(``ehss.monolithic.run_closed_loop``, 1 ms) and prints its figures against its limit
+(``ehss.components.monolithic.run_closed_loop``, 1 ms) and prints its figures against its limit
 (docs/deviations.md, "The ARC's stability margins"):
 
 - nominal: Gauss-Seidel, 0-``--stop-nominal`` s (20), M_e and the chattering index of the four
@@ -42,8 +42,8 @@ from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import Compensated, run_closed_loop
+from ehss.components.monolithic import Compensated, run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from plant_fmu.model import EhssPlant
 from plant_fmu.parameters import PLANT_PARAMETERS
 

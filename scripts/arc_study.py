@@ -1,8 +1,8 @@
 """The ARC study: figures for slow/fast x c_f in {0, 100}, final and printed gains.
 
-Runs the plant core and the ARC core in the plain closed loop (ehss.monolithic, Gauss-Seidel) and
-prints M_e, mu_e, sigma_e of |e1| (deg, eqs. (62)-(64)), max |u|, mean |du| and the chattering
-index, then the controller core's step cost. Example:
+Runs the plant core and the ARC core in the plain closed loop (ehss.components.monolithic,
+Gauss-Seidel) and prints M_e, mu_e, sigma_e of |e1| (deg, eqs. (62)-(64)), max |u|, mean |du| and
+the chattering index, then the controller core's step cost. Example:
 
     .venv/bin/python scripts/arc_study.py                 # 0-20 s at 1 ms, both gain sets
     .venv/bin/python scripts/arc_study.py --step 1e-4     # the same law at 0.1 ms
@@ -34,8 +34,8 @@ from controller_fmu.arc_parameters import (
 )
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import start_and_after_max_deg, tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import start_and_after_max_deg, tracking_metrics
 from plant_fmu.model import EhssPlant
 
 PAPER_SLOW_MAX_DEG = 0.0148  # Section 5.2.1, the proposed controller

@@ -21,8 +21,8 @@ from concurrent.futures import ProcessPoolExecutor
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import START_S, start_and_after_max_deg, tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import START_S, start_and_after_max_deg, tracking_metrics
 from plant_fmu.model import EhssPlant
 
 CONTROLLERS = {"ESO-BC": EsoBcController, "PID": PidController}

@@ -1,9 +1,10 @@
 """Delay-compensation predictors in the Jacobi loop (docs/hosts.md, "Delay compensation").
 
 Runs a controller core with the plant core in the plain Jacobi loop (one step of loop delay,
-``ehss.monolithic.run_closed_loop(order="jacobi")``) on both trajectories and both plants, with
-the compensation of ``controller_fmu/delay.py`` driven by one of the predictors below, and prints
-M_e [deg] per case and the largest chattering index. ``none`` is the uncompensated Jacobi loop,
+``ehss.components.monolithic.run_closed_loop(order="jacobi")``) on both trajectories and both
+plants, with the compensation of ``controller_fmu/delay.py`` driven by one of the predictors below,
+and prints M_e [deg] per case and the largest chattering index. ``none`` is the uncompensated
+Jacobi loop,
 ``gs`` the Gauss-Seidel loop; ``arx`` and ``model`` are what the FMUs do with
 delay_compensation = 1 (the online least-squares predictor, ``--forgetting``) and 2 (the core's
 own model: ARC, RBF-SMC); ``oracle`` predicts with the plant's own next sample (``oracle-theta``
@@ -41,9 +42,9 @@ from controller_fmu.delay import ArxPredictor, OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import Compensated as FmuCompensation
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import Compensated as FmuCompensation
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
 

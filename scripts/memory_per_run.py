@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ehss.master import simulate_ssp
+from ehss.cosim.master import simulate_ssp
 
 
 def rss_mb() -> float:

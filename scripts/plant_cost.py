@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from ehss.fmu_instance import instance
+from ehss.cosim.fmu_instance import instance
 from fmu_support.timegrid import snapped_interval
 from plant_fmu.integrator import DormandPrince
 from plant_fmu.model import EhssPlant

@@ -30,8 +30,8 @@ from controller_fmu.arc import RbfSmcController
 from controller_fmu.delay import OneStepAhead
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import Compensated, run_closed_loop
+from ehss.components.monolithic import Compensated, run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from plant_fmu.model import EhssPlant
 
 H = 1e-3

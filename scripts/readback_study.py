@@ -1,11 +1,11 @@
 """The readback in both orders (docs/hosts.md, "The readback u_applied").
 
 Runs a controller core behind ``controller_fmu.readback.ReadbackLoop`` (what the FMUs run) with
-the plant core in the plain loop (``ehss.monolithic.run_closed_loop(readback=True)``, bit for bit
-the SSP in our master), in Gauss-Seidel and in Jacobi order, on both trajectories and both plants
-(c_f = 0 and 100), 10 s, and prints per case M_e [deg] and the chattering index [V] in each order,
-the Jacobi / Gauss-Seidel ratio of M_e and the loop delay the readback found. One line per
-controller and predictor (``arx`` is delay_predictor = 1, ``model`` 2; ``default`` the FMU's):
+the plant core in the plain loop (``ehss.components.monolithic.run_closed_loop(readback=True)``,
+bit for bit the SSP in our master), in Gauss-Seidel and in Jacobi order, on both trajectories and
+both plants (c_f = 0 and 100), 10 s, and prints per case M_e [deg] and the chattering index [V] in
+each order, the Jacobi / Gauss-Seidel ratio of M_e and the loop delay the readback found. One line
+per controller and predictor (``arx`` is delay_predictor = 1, ``model`` 2; ``default`` the FMU's):
 
     .venv/bin/python scripts/readback_study.py arc rbf_smc eso_bc pid --predictors arx model
     .venv/bin/python scripts/readback_study.py arc rbf_smc eso_bc pid  # the defaults
@@ -29,8 +29,8 @@ from controller_fmu.slaves import (
     RbfSmcControllerSlave,
 )
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from plant_fmu.model import EhssPlant
 
 H = 1e-3

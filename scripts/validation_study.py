@@ -36,8 +36,8 @@ from fmpy import read_model_description
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ehss.reference import REFERENCE_DIR, write_csv  # noqa: E402
-from ehss.validate import (  # noqa: E402
+from ehss.components.reference import REFERENCE_DIR, write_csv  # noqa: E402
+from ehss.cosim.validate import (  # noqa: E402
     Tolerance,
     VariableCheck,
     read_csv,
@@ -45,8 +45,8 @@ from ehss.validate import (  # noqa: E402
     simulate,
     validate_fmu,
 )
-from ehss.validate_hosts import run_on  # noqa: E402
-from ehss.validate_spread import held  # noqa: E402
+from ehss.cosim.validate_hosts import run_on  # noqa: E402
+from ehss.cosim.validate_spread import held  # noqa: E402
 
 PARAMETERS = {
     "EhssPlant": (
@@ -69,7 +69,7 @@ PARAMETERS = {
 OTHER_PYTHON = r"""
 import sys, numpy, fmpy
 from pathlib import Path
-from ehss.validate import read_csv, read_opt, simulate
+from ehss.cosim.validate import read_csv, read_opt, simulate
 fmu, inputs, opt, out, *names = sys.argv[1:]
 run = simulate(Path(fmu), read_csv(Path(inputs)), read_opt(Path(opt)), names)
 cols = ("time", *names)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from ehss.build import build_all
+from ehss.components.build import build_all
 
 
 @pytest.fixture(scope="session")

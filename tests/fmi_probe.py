@@ -23,7 +23,7 @@ import json, sys
 from ctypes import byref, c_char_p, c_double, c_size_t, c_uint, c_void_p, create_string_buffer
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CoSimulation as CS, fmi2ModelExchange as ME
-from ehss.fmu_instance import logging_callbacks
+from ehss.cosim.fmu_instance import logging_callbacks
 
 MESSAGES = []
 

@@ -25,7 +25,7 @@ import time
 
 from fmpy.fmi1 import FMICallException
 
-from ehss.fmu_instance import Instance
+from ehss.cosim.fmu_instance import Instance
 
 H = 1e-3
 K0 = 20

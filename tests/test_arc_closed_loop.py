@@ -22,8 +22,8 @@ import pytest
 from controller_fmu.arc import ArcController, RbfSmcController, rbf_smc_controller
 from controller_fmu.arc_parameters import ARC_PARAMETERS
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import START_S, start_and_after_max_deg, tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import START_S, start_and_after_max_deg, tracking_metrics
 from plant_fmu.model import EhssPlant
 
 # The default (lambda 450, k 175, phi 40, (27) with its known input at L 4e7, type-2 observers,

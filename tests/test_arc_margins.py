@@ -14,8 +14,8 @@ import pytest
 from controller_fmu.arc import ArcController
 from controller_fmu.levant import levant_gains
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import Compensated, run_closed_loop
+from ehss.components.monolithic import Compensated, run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from plant_fmu.model import EhssPlant
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))

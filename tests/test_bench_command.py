@@ -24,7 +24,7 @@ KEYS = {
 
 @pytest.fixture(scope="module")
 def packages(fmu_dir: Path) -> Path:
-    from ehss.packages import build_packages
+    from ehss.components.packages import build_packages
 
     build_packages(fmu_dir)
     return fmu_dir

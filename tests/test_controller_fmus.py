@@ -10,8 +10,8 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from controller_fmu.trajectories import SCENARIOS
-from ehss.fmu_instance import instance
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.cosim.fmu_instance import instance
 from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
 from tests.slaves import CONTROLLER_SLAVES as SLAVES

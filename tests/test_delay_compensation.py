@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from controller_fmu.arc_parameters import PLAIN_VELOCITY_FORM, PRINTED_SURFACE
-from ehss.master import simulate_ssp
-from ehss.results import loop_metrics
+from ehss.cosim.master import simulate_ssp
+from ehss.studies.results import loop_metrics
 
 STOP = 4.0
 
@@ -26,7 +26,7 @@ to = "ctrl.u_applied"
 @pytest.fixture(scope="module")
 def packages(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The SSP packages without the readback connection."""
-    from ehss.packages import TABLE, build_packages
+    from ehss.components.packages import TABLE, build_packages
 
     out = tmp_path_factory.mktemp("unwired")
     text = TABLE.read_text()

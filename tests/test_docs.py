@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from ehss.docgen import DOC, render
+from ehss.components.docgen import DOC, render
 
 
 def test_parameters_doc_matches_the_tables() -> None:
-    assert DOC.read_text() == render(), "run `python -m ehss.docgen` and commit docs/parameters.md"
+    assert DOC.read_text() == render(), (
+        "run `python -m ehss.components.docgen` and commit docs/parameters.md"
+    )

@@ -11,8 +11,8 @@ import pytest
 from controller_fmu.eso_bc import ESO_BC_PARAMETERS, EsoBcController
 from controller_fmu.sampled import discretise, expm
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from plant_fmu.model import EhssPlant
 
 

@@ -12,7 +12,7 @@ from fmpy.fmi1 import FMICallException
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ehss.fmu_instance import instance
+from ehss.cosim.fmu_instance import instance
 from tests.slaves import SLAVES
 
 H = 1e-3

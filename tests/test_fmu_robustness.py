@@ -17,7 +17,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from controller_fmu.slaves import ArcControllerSlave
-from ehss.fmu_instance import Instance, instance
+from ehss.cosim.fmu_instance import Instance, instance
 from plant_fmu.slave import EhssPlantSlave
 from tests.slaves import SLAVES
 

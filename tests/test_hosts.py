@@ -1,8 +1,8 @@
 """Third-party hosts give our Jacobi master's run: the ARC loop on both scenarios over 2 s in
 libcosim (in process), the ecos CLI (a separate non-Python process) and ecos's engine through
-ecospy, each equal to ``ehss.master`` in Jacobi order to 1e-9 rad (the ecos CLI to the 6 decimals
-its CSV holds); every loop under ecos's proxyfmu (each FMU in a process of its own) as in process.
-The SSPs are the ones ``ehss build`` makes, from FMUs built from this tree."""
+ecospy, each equal to ``ehss.cosim.master`` in Jacobi order to 1e-9 rad (the ecos CLI to the 6
+decimals its CSV holds); every loop under ecos's proxyfmu (each FMU in a process of its own) as in
+process. The SSPs are the ones ``ehss build`` makes, from FMUs built from this tree."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from ehss import hosts
-from ehss.build import FMUS
-from ehss.packages import build_packages
+from ehss.components.build import FMUS
+from ehss.components.packages import build_packages
+from ehss.cosim import hosts
 
 STOP = 2.0
 SCENARIOS = ("slow", "fast")
@@ -153,7 +153,7 @@ def test_a_jacobi_host_wires_the_readback_and_keeps_the_gauss_seidel_figures(
     """The hosts link plant.u_applied -> ctrl.u_applied from the SSP: the ESO-BC, whose
     uncompensated Jacobi loop chatters 2-4 times more, keeps its Gauss-Seidel figures there
     (over these 2 s: M_e 1.04 times, chattering 1.4 times)."""
-    from ehss.metrics import tracking_metrics
+    from ehss.studies.metrics import tracking_metrics
 
     ssp = ssps["slow"].parent / "eso_bc_slow.ssp"
     run = _run_or_skip(host, ssp, "slow")

@@ -67,7 +67,7 @@ sys.exit(main(sys.argv[1:]))
 def test_repeated_ctrl_c_inside_a_step_ends_simulate_with_130(
     fmu_dir: Path, tmp_path: Path
 ) -> None:
-    from ehss.packages import build_packages
+    from ehss.components.packages import build_packages
 
     built = {p.stem: p for p in build_packages(fmu_dir, tmp_path / "packages").built}
     run = subprocess.run(

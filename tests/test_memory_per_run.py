@@ -1,4 +1,4 @@
-"""Memory stays flat over many runs in one process (ehss/fmu_cache.py): each distinct FMU is
+"""Memory stays flat over many runs in one process (ehss/cosim/fmu_cache.py): each distinct FMU is
 extracted and its binary loaded once, however many times ``simulate_ssp`` runs it."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ BEFORE_MAPS_PER_RUN = 26.0
 RUNS = """
 import json, sys
 from pathlib import Path
-from ehss.master import simulate_ssp
+from ehss.cosim.master import simulate_ssp
 
 def rss_kb():
     status = Path("/proc/self/status").read_text().splitlines()
@@ -39,7 +39,7 @@ print(json.dumps(rows))
 
 @pytest.fixture(scope="module")
 def packages(fmu_dir: Path) -> Path:
-    from ehss.packages import build_packages
+    from ehss.components.packages import build_packages
 
     build_packages(fmu_dir)
     return fmu_dir

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ehss.metrics import START_S, start_and_after_max_deg, tracking_metrics
+from ehss.studies.metrics import START_S, start_and_after_max_deg, tracking_metrics
 
 
 def test_indexes_of_a_known_error_and_input() -> None:

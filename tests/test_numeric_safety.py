@@ -20,7 +20,7 @@ from controller_fmu.slaves import (
     EsoBcControllerSlave,
     PidControllerSlave,
 )
-from ehss.fmu_instance import Instance, instance
+from ehss.cosim.fmu_instance import Instance, instance
 from plant_fmu.integrator import DormandPrince
 from plant_fmu.model import EhssPlant
 from plant_fmu.slave import EhssPlantSlave

@@ -10,8 +10,8 @@ import pytest
 
 from controller_fmu.pid import PID_PARAMETERS, PidController
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from plant_fmu.model import EhssPlant
 
 PAPER_SLOW = {"max_deg": 0.4684, "mean_deg": 0.2169, "std_deg": 0.1326}  # section 5.2.1

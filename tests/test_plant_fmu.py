@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
-from ehss.fmu_instance import instance
+from ehss.cosim.fmu_instance import instance
 from fmu_support.timegrid import snapped_interval
 from plant_fmu.model import EhssPlant
 

@@ -11,7 +11,7 @@ import ehss
 
 
 def test_the_public_names_are_the_modules_objects() -> None:
-    from ehss import master, ssp, validate
+    from ehss.cosim import master, ssp, validate
 
     assert ehss.simulate_ssp is master.simulate_ssp
     assert ehss.Result is master.Result

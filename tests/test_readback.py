@@ -15,9 +15,9 @@ from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
 from controller_fmu.readback import DelayDetector, ReadbackLoop
 from controller_fmu.trajectories import SLOW
-from ehss.master import simulate_ssp
-from ehss.monolithic import run_closed_loop
-from ehss.results import loop_metrics
+from ehss.components.monolithic import run_closed_loop
+from ehss.cosim.master import simulate_ssp
+from ehss.studies.results import loop_metrics
 from plant_fmu.model import EhssPlant
 
 H = 1e-3
@@ -143,7 +143,7 @@ def _ssp_run(packages: Path, loop: str, order: str, stop: float) -> dict[str, fl
 
 @pytest.fixture(scope="module")
 def packages(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from ehss.packages import build_packages
+    from ehss.components.packages import build_packages
 
     out = tmp_path_factory.mktemp("readback_ssp")
     build_packages(fmu_dir, out)
@@ -151,7 +151,7 @@ def packages(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_every_package_connects_the_readback(packages: Path) -> None:
-    from ehss.ssp import open_ssp
+    from ehss.cosim.ssp import open_ssp
 
     ssps = sorted(packages.glob("*.ssp"))
     assert len(ssps) == 8

@@ -1,7 +1,7 @@
-"""The reproduction (ehss.reproduce, ehss.report): the SSP loops in our master equal the core-level
-closed loop bit for bit; the summary files have the issue's format; the check list and the
-documents are written; bad arguments are one readable line; and the full 20 s reproduction
-(marked ``slow``: deselect locally with ``-m "not slow"``; CI runs it)."""
+"""The reproduction (ehss.studies.reproduce, ehss.studies.report): the SSP loops in our master
+equal the core-level closed loop bit for bit; the summary files have the issue's format; the check
+list and the documents are written; bad arguments are one readable line; and the full 20 s
+reproduction (marked ``slow``: deselect locally with ``-m "not slow"``; CI runs it)."""
 
 from __future__ import annotations
 
@@ -25,10 +25,11 @@ from controller_fmu.slaves import (
     RbfSmcControllerSlave,
 )
 from ehss.cli import main
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
-from ehss.packages import build_packages
-from ehss.reproduce import (
+from ehss.components.monolithic import run_closed_loop
+from ehss.components.packages import build_packages
+from ehss.cosim.ssp import open_ssp
+from ehss.studies.metrics import tracking_metrics
+from ehss.studies.reproduce import (
     CONTROLLERS,
     METRICS,
     PLANTS,
@@ -38,7 +39,6 @@ from ehss.reproduce import (
     reproduce,
     run_task,
 )
-from ehss.ssp import open_ssp
 from plant_fmu.model import EhssPlant
 
 CORES = {
@@ -74,8 +74,8 @@ def _parameter_set(package: Path, scenario: str, component: str) -> dict[str, fl
 
 
 def _core_metrics(packages: Path, task: Task) -> dict[str, float]:
-    """The same loop as ``task`` with the cores called directly (ehss.monolithic), measured on
-    the samples at whole milliseconds as the reproduction measures it."""
+    """The same loop as ``task`` with the cores called directly (ehss.components.monolithic),
+    measured on the samples at whole milliseconds as the reproduction measures it."""
     package = packages / task.package
     plant = _parameter_set(package, task.scenario, "plant") | {"c_f": task.c_f}
     ctrl = _parameter_set(package, task.scenario, "ctrl")

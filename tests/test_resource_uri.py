@@ -118,7 +118,7 @@ def test_a_folder_whose_decoded_path_holds_percent_20_is_refused(
 
 @pytest.fixture(scope="module")
 def packages(fmu_dir: Path) -> Path:
-    from ehss.packages import build_packages
+    from ehss.components.packages import build_packages
 
     build_packages(fmu_dir)
     return fmu_dir

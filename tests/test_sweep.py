@@ -1,5 +1,5 @@
-"""Robustness sweeps (ehss.sweep): seeded draws, reproducible samples, the local pool and a Dask
-cluster giving the same rows, resume after an interruption, failures recorded, bad specs
+"""Robustness sweeps (ehss.studies.sweep): seeded draws, reproducible samples, the local pool and a
+Dask cluster giving the same rows, resume after an interruption, failures recorded, bad specs
 rejected with one line. Tiny specs: two fast loops, a few samples, 0.3 s horizons."""
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ from typing import Any
 import pytest
 
 from ehss.cli import main
-from ehss.master import simulate_ssp
-from ehss.metrics import tracking_metrics
-from ehss.packages import build_packages, load_table
-from ehss.sweep import SweepError, read_spec, read_table, run_sweep, sorted_rows
-from ehss.sweep_report import summarize, write_report
-from ehss.sweep_spec import SweepSpecError, check_support, draw, noise_seed, parse_spec
+from ehss.components.packages import build_packages, load_table
+from ehss.cosim.master import simulate_ssp
+from ehss.studies.metrics import tracking_metrics
+from ehss.studies.sweep import SweepError, read_spec, read_table, run_sweep, sorted_rows
+from ehss.studies.sweep_report import summarize, write_report
+from ehss.studies.sweep_spec import SweepSpecError, check_support, draw, noise_seed, parse_spec
 from fmu_support.params import defaults
 from plant_fmu.parameters import PLANT_PARAMETERS
 
@@ -171,7 +171,7 @@ def test_dask_cluster_equals_local_pool(
 def test_unreachable_scheduler_is_one_line(
     packages: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr("ehss.sweep.CONNECT_TIMEOUT", "1s")
+    monkeypatch.setattr("ehss.studies.sweep.CONNECT_TIMEOUT", "1s")
     spec = read_spec(_spec(tmp_path))
     with pytest.raises(SweepError, match="cannot reach the Dask scheduler"):
         run_sweep(spec, tmp_path / "x", packages, scheduler="tcp://127.0.0.1:1", progress=False)

@@ -1,6 +1,6 @@
-"""Grid studies of the sweep (ehss.sweep_grid, ehss.sweep_grid_report): levels and products
-expand to the right plants, the plant-gain factor scales g2 of eq. (12) by the factor on each
-path, bad grids are rejected with one line, the margins are read off the rows, and a tiny grid
+"""Grid studies of the sweep (ehss.studies.sweep_grid, ehss.studies.sweep_grid_report): levels and
+products expand to the right plants, the plant-gain factor scales g2 of eq. (12) by the factor on
+each path, bad grids are rejected with one line, the margins are read off the rows, and a tiny grid
 sweep runs end to end into its report and a docs page."""
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ from typing import Any
 import pytest
 
 from ehss.cli import main
-from ehss.packages import build_packages, load_table
-from ehss.sweep import read_spec, read_table
-from ehss.sweep_grid import block_samples
-from ehss.sweep_grid_report import has_run, level_table, margin, margin_table
-from ehss.sweep_report import results_table, summarize
-from ehss.sweep_spec import SweepSpecError, check_support, draw, parse_spec
+from ehss.components.packages import build_packages, load_table
+from ehss.studies.sweep import read_spec, read_table
+from ehss.studies.sweep_grid import block_samples
+from ehss.studies.sweep_grid_report import has_run, level_table, margin, margin_table
+from ehss.studies.sweep_report import results_table, summarize
+from ehss.studies.sweep_spec import SweepSpecError, check_support, draw, parse_spec
 from fmu_support.params import defaults
 from plant_fmu.model import EhssPlant
 from plant_fmu.parameters import PLANT_PARAMETERS

@@ -16,8 +16,8 @@ from typing import Any
 import pytest
 
 from ehss.cli import main
-from ehss.packages import build_packages
-from ehss.sweep import SweepError, read_spec, read_table, run_sweep
+from ehss.components.packages import build_packages
+from ehss.studies.sweep import SweepError, read_spec, read_table, run_sweep
 
 SMALL = """\
 name = "{name}"

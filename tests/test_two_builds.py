@@ -1,6 +1,6 @@
-"""Two builds of one FMU whose code differs run each its own code in one process (ehss/build.py,
-_entry_script): pythonfmu imports an FMU's entry module by name, and a name shared by two builds
-made the second run the first's code."""
+"""Two builds of one FMU whose code differs run each its own code in one process
+(ehss/components/build.py, _entry_script): pythonfmu imports an FMU's entry module by name, and a
+name shared by two builds made the second run the first's code."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from ehss.build import FmuSpec, build_fmu, compile_shim
+from ehss.components.build import FmuSpec, build_fmu, compile_shim
 from tests.fmi_probe import extract, probe
 
 TINY = Path(__file__).resolve().parent / "tiny_fmus"

@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from ehss.build import FMUS
 from ehss.cli import main
-from ehss.reference import REFERENCE_DIR, write_csv
-from ehss.validate import (
+from ehss.components.build import FMUS
+from ehss.components.reference import REFERENCE_DIR, write_csv
+from ehss.cosim.validate import (
     FALLBACK_BAND,
     FOLDER,
     SUFFIXES,
@@ -32,8 +32,8 @@ from ehss.validate import (
     read_tolerances,
     simulate,
 )
-from ehss.validate_hosts import run_on
-from ehss.validate_spread import FACTOR, Spread, held, write_tolerances
+from ehss.cosim.validate_hosts import run_on
+from ehss.cosim.validate_spread import FACTOR, Spread, held, write_tolerances
 
 MODELS = [spec.model_identifier for spec in FMUS]
 

@@ -24,9 +24,9 @@ from xml.etree import ElementTree
 import fmpy
 from pythonfmu.builder import FmuBuilder
 
-from ehss.atomic import atomic_path
+from ehss.files.atomic import atomic_path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @dataclass(frozen=True)
@@ -192,7 +192,7 @@ def build_fmu(spec: FmuSpec, dest: Path, shim: Path) -> Path:
             sys.modules.pop(script.stem, None)
     fmu = Path(fmu)
     _swap_in_shim(fmu, spec, shim)
-    from ehss.reference import ship  # reference/ results into documentation/ and beside
+    from ehss.components.reference import ship  # reference/ results into documentation/ and beside
 
     ship(fmu, spec.model_identifier)
     return fmu

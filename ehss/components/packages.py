@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ehss.ssp import (
+from ehss.cosim.ssp import (
     Component,
     Connection,
     Connector,
@@ -23,14 +23,14 @@ from ehss.ssp import (
     open_ssp,
     read_fmu_description,
 )
-from ehss.ssp_write import pack_ssp
+from ehss.cosim.ssp_write import pack_ssp
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 TABLE = ROOT / "ssp" / "packages.toml"
 
 

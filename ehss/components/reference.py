@@ -13,7 +13,7 @@ beside it. ``ehss reference --update`` regenerates them from built FMUs (``gener
 3. each FMU alone, at its default start values, is simulated on those inputs with
    ``fmpy.simulate_fmu`` (what ``ehss validate`` runs), and the outputs are ``<Model>_ref.csv``;
 4. the FMU's legitimate spread around them is measured and its band written to
-   ``<Model>_tol.csv`` (``ehss.validate_spread``).
+   ``<Model>_tol.csv`` (``ehss.cosim.validate_spread``).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ehss.atomic import atomic_path
-from ehss.build import FMUS, ROOT
-from ehss.validate import FOLDER, SUFFIXES, VariableCheck, read_csv, simulate, validate_fmu
-from ehss.validate_spread import measure, write_tolerances
+from ehss.components.build import FMUS, ROOT
+from ehss.cosim.validate import FOLDER, SUFFIXES, VariableCheck, read_csv, simulate, validate_fmu
+from ehss.cosim.validate_spread import measure, write_tolerances
+from ehss.files.atomic import atomic_path
 
 REFERENCE_DIR = ROOT / "reference"
 START, STOP, STEP = 0.0, 2.0, 1e-3
@@ -62,7 +62,7 @@ def write_opt(path: Path) -> None:
 
 
 def _record_loop(ssp: Path) -> dict[str, np.ndarray]:
-    from ehss.master import simulate_ssp
+    from ehss.cosim.master import simulate_ssp
 
     result = simulate_ssp(ssp, order="gs", start=START, stop=STOP, step=STEP, quiet=True)
     return result.columns()

@@ -19,7 +19,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from ehss.ssp import safe_extract
+from ehss.cosim.ssp import safe_extract
 
 _LOCK = threading.Lock()
 _FOLDERS: dict[str, Path] = {}  # content hash -> extraction folder
@@ -63,7 +63,7 @@ def _root() -> Path:
 
 def extracted(fmu: Path) -> Path:
     """The folder ``fmu`` (a zip) is extracted to, the same one for every FMU of the same bytes
-    in this process. Unpacked with ``ehss.ssp.safe_extract`` (raises ``SspError`` for an
+    in this process. Unpacked with ``ehss.cosim.ssp.safe_extract`` (raises ``SspError`` for an
     archive that could write elsewhere)."""
     fmu = Path(fmu)
     digest = content_hash(fmu)

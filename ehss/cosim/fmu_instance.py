@@ -21,14 +21,14 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
-from ehss.fmu_cache import extracted
+from ehss.cosim.fmu_cache import extracted
 
 _DESCRIPTIONS: dict[str, Any] = {}  # extraction folder -> model description
 
 
 def unpacked(path: Path | str) -> tuple[Any, str]:
     """The model description and extraction folder of an FMU, extracted once per process for
-    its content (``ehss.fmu_cache``), as a host does: pythonfmu's binary cannot be unloaded,
+    its content (``ehss.cosim.fmu_cache``), as a host does: pythonfmu's binary cannot be unloaded,
     so a fresh folder per instance would map a new copy of it each time."""
     folder = str(extracted(Path(path)))
     if folder not in _DESCRIPTIONS:

@@ -7,7 +7,7 @@ own, ecos's proxyfmu: ``proxyfmu_ssp``) and ``ecospy`` (the same ecos engine thr
 library, in this process: full-precision values, where the CLI's CSV holds 6 decimals).
 
 Every host returns a ``HostRun`` whose row k holds the values at t_k = start + k h for k = 0 ..
-N - 1, the convention of ``ehss.master`` (Jacobi order): the plant's state at t_k and the
+N - 1, the convention of ``ehss.cosim.master`` (Jacobi order): the plant's state at t_k and the
 controller's output of its doStep(t_k). libcosim's observer and ecos's CSV instead hold, at step
 k, every value read after k steps: that is theta(t_k) but the controller output of doStep(t_{k-1});
 so the controller's columns are taken one sample later (``_align``). Nothing else differs: the
@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ehss.atomic import atomic_path
+from ehss.files.atomic import atomic_path
 
 HOSTS = ("master", "libcosim", "ecos", "ecos-proxy", "ecospy")
 RECORD = ("plant.theta", "ctrl.e1", "ctrl.u")  # what every host records (component.variable)
@@ -102,8 +102,8 @@ SAMPLED = ("ctrl",)  # components recorded after their doStep (the controller; s
 def run_master(
     ssp: Path, stop: float, step: float = STEP, order: str = "jacobi", **kwargs: object
 ) -> HostRun:
-    """Our master (ehss.master on fmpy) in ``order``; wall time from opening the package."""
-    from ehss.master import SimulationError, simulate_ssp
+    """Our master (ehss.cosim.master on fmpy) in ``order``; wall time from opening the package."""
+    from ehss.cosim.master import SimulationError, simulate_ssp
 
     wall = time.perf_counter()
     try:

@@ -41,9 +41,9 @@ from typing import Any
 
 import numpy as np
 
-from ehss.fmi_values import fmi_integer_problem
-from ehss.fmu_cache import extracted
-from ehss.ssp import System, check_fmus, open_ssp
+from ehss.cosim.fmi_values import fmi_integer_problem
+from ehss.cosim.fmu_cache import extracted
+from ehss.cosim.ssp import System, check_fmus, open_ssp
 
 DEFAULT_STEP = 1e-3
 ORDERS = ("gs", "jacobi")
@@ -101,7 +101,7 @@ class _Instance:
     def __init__(self, name: str, md: Any, unzip_dir: str) -> None:
         from fmpy.fmi2 import FMU2Slave
 
-        from ehss.fmu_instance import logging_callbacks
+        from ehss.cosim.fmu_instance import logging_callbacks
 
         self.name = name
         self.md = md
@@ -183,7 +183,7 @@ class _Instance:
         if self.phase == "initialized":
             with suppress(Exception):  # an FMU that fails to terminate is still freed
                 self.fmu.terminate()
-        from ehss.fmu_instance import release_logging
+        from ehss.cosim.fmu_instance import release_logging
 
         if self.phase != "loaded":
             with suppress(Exception):
@@ -240,7 +240,7 @@ def _default_record(instances: Sequence[_Instance]) -> list[str]:
 @contextmanager
 def _instances(system: System, descriptions: Mapping[str, Any]) -> Iterator[list[_Instance]]:
     """Every component instantiated, freed on exit. Each distinct FMU is extracted once per
-    process and reused by later runs (``ehss.fmu_cache``): its binary is loaded once."""
+    process and reused by later runs (``ehss.cosim.fmu_cache``): its binary is loaded once."""
     with ExitStack() as stack:
         unzipped: dict[Path, str] = {}
         instances: list[_Instance] = []
@@ -284,7 +284,7 @@ def simulate(
     ``record``: "component.variable" names (default: every Real output of every component).
     ``sampled``: components recorded after their step (default: see the module docstring).
     ``descriptions``: the components' fmpy model descriptions, if already read by
-    ``ehss.ssp.check_fmus`` (else the system is checked here).
+    ``ehss.cosim.ssp.check_fmus`` (else the system is checked here).
     """
     if order not in ORDERS:
         raise SimulationError(f"order must be one of {', '.join(ORDERS)}, not {order!r}")

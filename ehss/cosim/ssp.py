@@ -26,7 +26,7 @@ from xml.etree.ElementTree import Element, ParseError
 import defusedxml.ElementTree as SafeET
 from defusedxml import DefusedXmlException
 
-from ehss.fmi_values import fmi_integer_problem
+from ehss.cosim.fmi_values import fmi_integer_problem
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -22,8 +22,17 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from ehss.atomic import atomic_path
-from ehss.ssp import NS, OSP_ANNOTATION, SSD_NAME, Component, Parameter, SspError, System, Value
+from ehss.cosim.ssp import (
+    NS,
+    OSP_ANNOTATION,
+    SSD_NAME,
+    Component,
+    Parameter,
+    SspError,
+    System,
+    Value,
+)
+from ehss.files.atomic import atomic_path
 
 _XML_HEAD = '<?xml version="1.0" encoding="UTF-8"?>\n'
 

@@ -1,10 +1,10 @@
 """``ehss validate``: simulate one FMU with fmpy (or take a host's result) and check it against
 reference results.
 
-Reference results are in the FMI cross-check style (``ehss.reference``): ``<Model>_ref.csv``
-(quoted header, time first), ``<Model>_in.csv`` (the inputs) and ``<Model>_ref.opt``
-(StartTime, StopTime, StepSize, RelTol), plus ``<Model>_tol.csv``, the default band of each
-variable (``ehss.validate_spread``). By default the files the FMU ships in
+Reference results are in the FMI cross-check style (``ehss.components.reference``):
+``<Model>_ref.csv`` (quoted header, time first), ``<Model>_in.csv`` (the inputs) and
+``<Model>_ref.opt`` (StartTime, StopTime, StepSize, RelTol), plus ``<Model>_tol.csv``, the default
+band of each variable (``ehss.cosim.validate_spread``). By default the files the FMU ships in
 ``documentation/reference/`` are used.
 
 Pass criterion (``Tolerance``): at every compared time t the result y(t) lies within
@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ehss.fmi_values import fmi_integer_problem
+from ehss.cosim.fmi_values import fmi_integer_problem
 
 TUBE_BAND = 0.1  # --tube: band half-width, fraction of the reference signal's range
 TUBE_MAX_OUTSIDE = 0.1  # --tube: fraction of samples allowed outside the band

@@ -101,7 +101,7 @@ def _initial_outputs(
     outputs: Sequence[str],
     start_values: Mapping[str, float] | None,
 ) -> np.ndarray:
-    from ehss.validate import simulate
+    from ehss.cosim.validate import simulate
 
     one = dict(opts) | {"StopTime": opts["StartTime"] + opts["StepSize"]}
     row = simulate(fmu, inputs, one, list(outputs), start_values)[0]
@@ -118,7 +118,7 @@ def run_ecospy(
     """``fmu`` alone in ecos's engine (ecospy), its inputs set before each step."""
     import ctypes
 
-    from ehss.hosts import tbb_folder
+    from ehss.cosim.hosts import tbb_folder
 
     folder = tbb_folder()
     if folder is not None:
@@ -163,7 +163,7 @@ def run_on(
 ) -> np.ndarray:
     """``fmu`` on ``inputs`` in ``host`` (one of ``FMU_HOSTS``)."""
     if host == "fmpy":
-        from ehss.validate import simulate
+        from ehss.cosim.validate import simulate
 
         return simulate(fmu, inputs, opts, list(outputs), start_values)
     if host == "libcosim":

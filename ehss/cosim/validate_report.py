@@ -8,8 +8,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-from ehss.atomic import atomic_path
-from ehss.validate import VariableCheck
+from ehss.cosim.validate import VariableCheck
+from ehss.files.atomic import atomic_path
 
 
 def summary(fmu: str, checks: Sequence[VariableCheck]) -> dict:
@@ -71,7 +71,7 @@ def write_plots(folder: Path, model: str, checks: Sequence[VariableCheck]) -> li
     failing = [c for c in checks if not c.passed and c.series]
     if not failing:
         return []
-    from ehss.plots import plt
+    from ehss.files.plots import plt
 
     written = []
     folder.mkdir(parents=True, exist_ok=True)

@@ -2,7 +2,7 @@
 ``ehss validate`` derived from it (``<Model>_tol.csv``).
 
 The same FMU on the same inputs is run in every way a correct installation may differ
-(``VARIANTS``): the other hosts (libcosim, ecos's engine; ``ehss.validate_hosts``), for an FMU
+(``VARIANTS``): the other hosts (libcosim, ecos's engine; ``ehss.cosim.validate_hosts``), for an FMU
 with an integrator (a ``rel_tol``: the plant) that integrator at a tenth of its ``rel_tol`` and
 the communication step halved with each input held over the reference's step (a continuous
 model gives the same result at any step; a sampled-data controller's step is its sample time, so
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ehss.validate import ValidationError, read_csv, read_opt, reference_files, simulate
+from ehss.cosim.validate import ValidationError, read_csv, read_opt, reference_files, simulate
 
 FACTOR = 4.0  # default band / measured spread (docs/hosts.md: the margins it leaves)
 INTEGRATOR = "rel_tol"  # a parameter that, if the FMU has it, is varied to a tenth
@@ -102,7 +102,7 @@ def measure(
 ) -> Spread:
     """Run ``fmu`` in every variant on the inputs of ``reference`` (default: its shipped files)
     and measure each variable's deviation from the reference."""
-    from ehss.validate_hosts import run_on
+    from ehss.cosim.validate_hosts import run_on
 
     fmu = Path(fmu)
     if not fmu.is_file():

@@ -4,9 +4,9 @@ For each controller loop (plant + controller FMUs of ``fmus/<loop>_slow.ssp`` un
 master, Gauss-Seidel, 1 kHz, 10 s): the real-time factor (simulated seconds per wall second,
 median of ``runs``); each FMU's doStep cost (median and p99, from one extra timed run); the
 master's own overhead per step (wall time less the doSteps: input/output exchange, recording,
-the loop); the same loop run monolithically (the cores called directly, ehss/monolithic.py)
-and the ratio of the two wall times; and the peak resident memory of the process that ran the
-loop (each loop runs in a fresh process, so the figures don't mix).
+the loop); the same loop run monolithically (the cores called directly,
+ehss/components/monolithic.py) and the ratio of the two wall times; and the peak resident memory of
+the process that ran the loop (each loop runs in a fresh process, so the figures don't mix).
 """
 
 from __future__ import annotations
@@ -42,8 +42,8 @@ def _controller_core(loop: str) -> Any:
 
 def _bench_loop(loop: str, fmus_dir: str, runs: int, stop: float, step: float) -> dict:
     """One loop's figures; runs in its own process."""
-    from ehss.master import simulate_ssp
-    from ehss.monolithic import run_closed_loop
+    from ehss.components.monolithic import run_closed_loop
+    from ehss.cosim.master import simulate_ssp
     from plant_fmu.model import EhssPlant
 
     ssp = Path(fmus_dir) / f"{loop}_{SCENARIO}.ssp"

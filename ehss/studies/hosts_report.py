@@ -2,7 +2,7 @@
 
 For each SSP package ``<controller>_<scenario>.ssp`` of ``ssp/packages.toml`` it runs our
 master in Jacobi order (the reference of the comparison), libcosim, the ecos CLI and ecospy
-(``ehss.hosts``), plus our master in Gauss-Seidel order (no loop delay: it is not expected to
+(``ehss.cosim.hosts``), plus our master in Gauss-Seidel order (no loop delay: it is not expected to
 equal the Jacobi hosts; with the readback u_applied the controllers compensate the delay, so
 their Jacobi figures are compared with it). Per run: ``tracking_metrics`` (62)-(64) of e1 and u,
 M_e over the Gauss-Seidel run's, the max |theta - theta_master| [rad] and the wall time [s]
@@ -18,9 +18,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ehss import hosts
-from ehss.metrics import tracking_metrics
-from ehss.packages import build_packages, load_table
+from ehss.components.packages import build_packages, load_table
+from ehss.cosim import hosts
+from ehss.studies.metrics import tracking_metrics
 
 REFERENCE = "master"
 ROWS = ("master", "libcosim", "ecos", "ecos-proxy", "ecospy", "master-gs")

@@ -1,8 +1,9 @@
 """The reproduction's documents: Tables 3-4 beside the paper, the acceptance check list, the
 sampling study, the paper's Figs. 3-9, and ``docs/results.md``.
 
-Every number written here comes from the runs (ehss.reproduce) or from ``PAPER``, the figures the
-paper's section 5.2 prints in its text; the rest of Tables 3-4 is not in our copy: "n/a".
+Every number written here comes from the runs (ehss.studies.reproduce) or from ``PAPER``, the
+figures the paper's section 5.2 prints in its text; the rest of Tables 3-4 is not in our copy:
+"n/a".
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ehss.reproduce import (
+from ehss.studies.reproduce import (
     CONTROLLERS,
     ORDERS,
     PLANTS,
@@ -410,7 +411,7 @@ def sampling_markdown(doc: Mapping[str, Any]) -> str:
 def _disturbance(scenario: str) -> dict[str, float]:
     """d1, d2 amplitudes and frequency of eq. (61) as the packages bind them (ssp/packages.toml
     over the plant's defaults)."""
-    from ehss.packages import load_table
+    from ehss.components.packages import load_table
     from fmu_support.params import defaults
     from plant_fmu.parameters import PLANT_PARAMETERS
 
@@ -502,7 +503,7 @@ def write_figures(outcomes: Mapping[Task, Outcome], folder: Path, stop: float) -
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    from ehss.atomic import atomic_path
+    from ehss.files.atomic import atomic_path
 
     written = []
     for p in PLANTS:
@@ -540,8 +541,9 @@ def write_docs(
     meta: Mapping[str, Any],
     sampling: Mapping[str, Any] | None,
 ) -> list[Path]:
-    """Copy the figures into ``docs/figures/`` and write ``docs/results.md`` (ehss.report_docs)."""
-    from ehss.report_docs import results_markdown
+    """Copy the figures into ``docs/figures/`` and write ``docs/results.md``
+    (ehss.studies.report_docs)."""
+    from ehss.studies.report_docs import results_markdown
 
     written = []
     src = Path(out) / "figures"

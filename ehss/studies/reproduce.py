@@ -15,7 +15,8 @@ It writes into ``out``: ``summary.json`` (true friction, GS), ``summary_smooth_f
 (smoothed, GS), ``summary_jacobi.json`` and ``summary_smooth_friction_jacobi.json`` (the same in
 Jacobi order), each ``{scenario: {controller: {max_deg, mean_deg, std_deg, max_abs_u,
 mean_abs_du, chattering_v}}}`` (a non-finite figure is ``null``); ``runs.json`` (every run:
-completeness, error, wall time, metrics); ``tables.md`` (ehss.report); the paper's figures under
+completeness, error, wall time, metrics); ``tables.md`` (ehss.studies.report); the paper's figures
+under
 ``figures/``; with ``sampling``, ``sampling.json`` and ``sampling.md``; with ``docs``, the
 report ``docs/results.md`` and its figures in ``docs/figures/``. Nothing here knows a figure of
 ours: everything is regenerated from the runs.
@@ -39,10 +40,10 @@ from typing import Any
 
 import numpy as np
 
-from ehss.atomic import atomic_path
-from ehss.master import SimulationError, SimulationInterrupted, simulate_ssp
-from ehss.metrics import tracking_metrics
-from ehss.results import loop_metrics
+from ehss.cosim.master import SimulationError, SimulationInterrupted, simulate_ssp
+from ehss.files.atomic import atomic_path
+from ehss.studies.metrics import tracking_metrics
+from ehss.studies.results import loop_metrics
 
 CONTROLLERS = ("arc", "rbf_smc", "eso_bc", "pid")  # the paper's order in Tables 3-4
 SCENARIOS = ("slow", "fast")  # eqs. (65), (66)
@@ -322,7 +323,7 @@ def reproduce(
     listed in the module docstring; returns ``{"checks": [...], "tables": str, "files": [...],
     "wall_time_s": float}``. It never fails because a figure of the paper is not met: the
     check list says so."""
-    from ehss import report
+    from ehss.studies import report
 
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     check_arguments(fmus, jobs, stop, sampling_stop)
@@ -418,7 +419,7 @@ def regenerate(out: Path, docs: Path | None = None) -> dict[str, Any]:
     """Rewrite ``tables.md``, ``sampling.md`` and (with ``docs``) the report from the JSON files
     a reproduction left in ``out``, without running anything; the figures are the ones in
     ``out/figures``. Returns what ``reproduce`` returns."""
-    from ehss import report
+    from ehss.studies import report
 
     out = Path(out)
     try:

@@ -18,10 +18,10 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ehss.atomic import atomic_path
-from ehss.master import Result
-from ehss.metrics import tracking_metrics
-from ehss.names import check_plain_name
+from ehss.cosim.master import Result
+from ehss.files.atomic import atomic_path
+from ehss.files.names import check_plain_name
+from ehss.studies.metrics import tracking_metrics
 
 
 def _write_text(target: Path, write: Callable[[TextIO], None]) -> Path:
@@ -61,7 +61,7 @@ def _component_with(result: Result, *variables: str) -> str | None:
 
 
 def loop_metrics(result: Result) -> dict[str, float] | None:
-    """Eqs. (62)-(64) and the control-input figures (ehss.metrics.tracking_metrics) from the
+    """Eqs. (62)-(64) and the control-input figures (ehss.studies.metrics.tracking_metrics) from the
     recorded ``e1`` and ``u`` of the one component that has both (the controller), or None."""
     comp = _component_with(result, "e1", "u")
     if comp is None or len(result.time) == 0:

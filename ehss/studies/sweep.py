@@ -1,15 +1,15 @@
 """Robustness sweeps: many seeded co-simulations of the loops through the FMUs and the master.
 
 ``run_sweep(spec, out)`` runs every (loop, scenario, order, sample) of a ``SweepSpec``
-(ehss.sweep_spec) once, through ``simulate_ssp`` on the packages ``<loop>_<scenario>.ssp``, and
-appends one row per sample to ``out/samples.csv`` as soon as it is done (flushed and synced), so
+(ehss.studies.sweep_spec) once, through ``simulate_ssp`` on the packages ``<loop>_<scenario>.ssp``,
+and appends one row per sample to ``out/samples.csv`` as soon as it is done (flushed and synced), so
 an interrupted sweep keeps what it did and a rerun of the same spec into the same folder runs
 only the rest. The packages are copied into ``out/packages/`` when a sweep starts: a resumed
 sweep runs the very FMUs it started with, whatever ``ehss build`` did since. A sweep writes only
 into a folder that is new, empty or its own (it holds the sweep's ``spec.json``), and a restart
 removes only the files the sweep itself wrote: nothing of a user's is overwritten or removed.
 
-Metrics: M_e, mu_e, sigma_e (eqs. (62)-(64), ehss.metrics) of the TRUE tracking error
+Metrics: M_e, mu_e, sigma_e (eqs. (62)-(64), ehss.studies.metrics) of the TRUE tracking error
 e1 = plant.theta_true - ctrl.theta_ref (the controller's own e1 uses the measured, noisy theta),
 max |u| and the chattering index of ctrl.u. A sample is ``failed`` when an FMU reports an error
 (its metrics are those of the rows before it), ``diverged`` when it completes with a non-finite
@@ -44,15 +44,15 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ehss import fmu_cache
-from ehss.atomic import atomic_path
-from ehss.master import SimulationError, SimulationInterrupted, simulate_ssp
-from ehss.metrics import tracking_metrics
-from ehss.names import plain_name_problem
-from ehss.packages import load_table
-from ehss.signals import sigterm_as_sigint
-from ehss.ssp import open_ssp
-from ehss.sweep_spec import SweepSpec, check_support, draw, load_spec
+from ehss.components.packages import load_table
+from ehss.cosim import fmu_cache
+from ehss.cosim.master import SimulationError, SimulationInterrupted, simulate_ssp
+from ehss.cosim.ssp import open_ssp
+from ehss.files.atomic import atomic_path
+from ehss.files.names import plain_name_problem
+from ehss.processes.signals import sigterm_as_sigint
+from ehss.studies.metrics import tracking_metrics
+from ehss.studies.sweep_spec import SweepSpec, check_support, draw, load_spec
 from fmu_support.params import defaults
 from plant_fmu.parameters import PLANT_PARAMETERS
 

@@ -1,8 +1,9 @@
-"""The report of a grid study (ehss.sweep_grid): M_e and the chattering index against each
+"""The report of a grid study (ehss.studies.sweep_grid): M_e and the chattering index against each
 block's swept level, one line per controller, a table at every level and each controller's
 margin, the range of levels it holds.
 
-Written from ``out/samples.csv`` and the spec alone, like the report of draws (ehss.sweep_report):
+Written from ``out/samples.csv`` and the spec alone, like the report of draws
+(ehss.studies.sweep_report):
 ``grid.csv`` (one row per block, levels, controller, trajectory and order), one
 ``grid_<block>.png`` per block and the Markdown of ``markdown``.
 """
@@ -17,10 +18,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ehss.atomic import atomic_path
-from ehss.sweep_grid import NOMINAL_LEVEL, GridBlock, block_samples
-from ehss.sweep_report import LABELS
-from ehss.sweep_spec import SweepSpec
+from ehss.files.atomic import atomic_path
+from ehss.studies.sweep_grid import NOMINAL_LEVEL, GridBlock, block_samples
+from ehss.studies.sweep_report import LABELS
+from ehss.studies.sweep_spec import SweepSpec
 from fmu_support.params import defaults
 from plant_fmu.parameters import PLANT_PARAMETERS
 

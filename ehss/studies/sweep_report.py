@@ -1,10 +1,10 @@
 """The report of a robustness sweep: per loop, scenario and order the distribution of the
 maximum tracking error M_e (box plot, PNG), the failure rate and the worst sample with its
 parameters; for a grid study, M_e and the chattering index against the levels and the margins
-(ehss.sweep_grid_report).
+(ehss.studies.sweep_grid_report).
 
-Written from ``out/samples.csv`` alone (ehss.sweep), so it can be made again at any time, also
-of a partial sweep: ``summary.csv`` (one row per loop, scenario and order), ``max_error.png``
+Written from ``out/samples.csv`` alone (ehss.studies.sweep), so it can be made again at any time,
+also of a partial sweep: ``summary.csv`` (one row per loop, scenario and order), ``max_error.png``
 (draws) or ``grid.csv`` and ``grid_<block>.png`` (grids), and ``report.md``; ``publish`` puts
 the report into a docs page between markers.
 """
@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ehss.atomic import atomic_path
-from ehss.sweep import TABLE, nominal_plant, read_table, sorted_rows
-from ehss.sweep_spec import SweepSpec
+from ehss.files.atomic import atomic_path
+from ehss.studies.sweep import TABLE, nominal_plant, read_table, sorted_rows
+from ehss.studies.sweep_spec import SweepSpec
 
 LABELS = {"arc": "ARC", "rbf_smc": "RBF-SMC", "eso_bc": "ESO-BC", "pid": "PID"}
 SUMMARY_COLUMNS = (
@@ -266,7 +266,7 @@ def _grid_text(spec: SweepSpec) -> str:
 def write_report(spec: SweepSpec, out: Path) -> list[Path]:
     """Write ``summary.csv``, the figures (``max_error.png``, or a grid's ``grid.csv`` and
     block figures) and ``report.md`` of the sweep in ``out``."""
-    from ehss import sweep_grid_report
+    from ehss.studies import sweep_grid_report
 
     out = Path(out)
     rows = sorted_rows(read_table(out / TABLE), spec)
@@ -380,8 +380,8 @@ def sweep_and_report(
     interrupted (what was done is kept)."""
     import sys
 
-    from ehss import sweep_grid_report
-    from ehss.sweep import SweepError, read_spec, run_sweep, sweep_folder
+    from ehss.studies import sweep_grid_report
+    from ehss.studies.sweep import SweepError, read_spec, run_sweep, sweep_folder
 
     spec = read_spec(Path(spec_path))
     out = Path(out) if out is not None else Path("results") / "sweeps" / spec.name

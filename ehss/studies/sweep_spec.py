@@ -3,7 +3,8 @@
 A spec names the loops (controllers) and scenarios, whose packages are
 ``<loop>_<scenario>.ssp`` with the parameter set ``<scenario>`` (``ehss build``), the number of
 samples, a seed, and a distribution for any plant parameter of ``PLANT_PARAMETERS``, or (a grid
-study, ehss.sweep_grid) ``[[grid]]`` blocks of levels in place of ``samples`` and the random draws::
+study, ehss.studies.sweep_grid) ``[[grid]]`` blocks of levels in place of ``samples`` and the
+random draws::
 
     loops = ["arc", "pid"]          # controllers of ssp/packages.toml
     scenarios = ["slow", "fast"]
@@ -51,10 +52,17 @@ from typing import Any
 
 import numpy as np
 
-from ehss.master import ORDERS
-from ehss.names import plain_name_problem
-from ehss.sweep_grid import GridBlock, GridError, Point, grid_parameters, grid_points, parse_grid
-from ehss.sweep_grid import point_values as _point_values
+from ehss.cosim.master import ORDERS
+from ehss.files.names import plain_name_problem
+from ehss.studies.sweep_grid import (
+    GridBlock,
+    GridError,
+    Point,
+    grid_parameters,
+    grid_points,
+    parse_grid,
+)
+from ehss.studies.sweep_grid import point_values as _point_values
 from fmu_support.params import Param
 from plant_fmu.parameters import PLANT_PARAMETERS
 

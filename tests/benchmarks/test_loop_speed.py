@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehss.bench import LOOPS, SCENARIO, _controller_core
-from ehss.master import simulate_ssp
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.cosim.master import simulate_ssp
+from ehss.studies.bench import LOOPS, SCENARIO, _controller_core
 from plant_fmu.model import EhssPlant
 
 STOP = 1.0
@@ -18,7 +18,7 @@ STOP = 1.0
 
 @pytest.fixture(scope="module")
 def packages(fmu_dir: Path) -> Path:
-    from ehss.packages import build_packages
+    from ehss.components.packages import build_packages
 
     build_packages(fmu_dir)
     return fmu_dir

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehss.build import FmuSpec, build_fmu, compile_shim
-from ehss.ssp import Component, Connection, Connector, Parameter, System
-from ehss.ssp_write import pack_ssp
+from ehss.components.build import FmuSpec, build_fmu, compile_shim
+from ehss.cosim.ssp import Component, Connection, Connector, Parameter, System
+from ehss.cosim.ssp_write import pack_ssp
 from fmu_support.timegrid import snapped_interval
 
 TINY = Path(__file__).resolve().parent.parent / "tiny_fmus"

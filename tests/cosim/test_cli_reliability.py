@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from ehss.cli import main
-from ehss.ssp import SspError, open_ssp
-from ehss.ssp_write import pack_ssp
+from ehss.cosim.ssp import SspError, open_ssp
+from ehss.cosim.ssp_write import pack_ssp
 from tests.cosim.conftest import NOMINAL_CTRL, NOMINAL_PLANT, tiny_system
 from tests.cosim.test_hostile_files import edit, rejected, unpacked
 
@@ -176,7 +176,7 @@ def test_a_package_and_its_fmus_share_one_unpacking_budget(
     fat = pack_ssp(system, fat_fmus, tmp_path / "fat.ssp")
     # each level alone is within the limit, and so is everything the plain package unpacks to
     assert unpacked_size(fat) < limit and all(unpacked_size(f) < limit for f in fat_fmus.values())
-    monkeypatch.setattr("ehss.ssp.MAX_UNPACKED_BYTES", limit)
+    monkeypatch.setattr("ehss.cosim.ssp.MAX_UNPACKED_BYTES", limit)
     out = tmp_path / "out"
     assert main(["simulate", str(plain), "--out", str(out), "--quiet", "--stop", "0.01"]) == 0
     assert main(["simulate", str(fat), "--out", str(out), "--quiet", "--stop", "0.01"]) == 1
@@ -205,13 +205,13 @@ def test_an_interrupted_run_leaves_no_older_complete_result_beside_it(
 # ``ehss simulate`` that sends itself SIGTERM 0.2 s into its step loop
 TERMINATED_IN_THE_LOOP = """
 import os, signal, sys, threading
-import ehss.master
+import ehss.cosim.master
 from ehss.cli import main
-loop = ehss.master._loop
+loop = ehss.cosim.master._loop
 def loop_then_sigterm(*args, **kwargs):
     threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGTERM)).start()
     return loop(*args, **kwargs)
-ehss.master._loop = loop_then_sigterm
+ehss.cosim.master._loop = loop_then_sigterm
 sys.exit(main(sys.argv[1:]))
 """
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from ehss.cli import main
-from ehss.ssp import SspError, open_ssp
-from ehss.ssp_write import write_ssd
+from ehss.cosim.ssp import SspError, open_ssp
+from ehss.cosim.ssp_write import write_ssd
 from tests.cosim.conftest import NOMINAL_PLANT, tiny_system
 
 SSD = "SystemStructure.ssd"

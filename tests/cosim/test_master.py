@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehss.master import SimulationError, simulate, simulate_ssp
-from ehss.ssp import open_ssp
-from ehss.ssp_write import pack_ssp
+from ehss.cosim.master import SimulationError, simulate, simulate_ssp
+from ehss.cosim.ssp import open_ssp
+from ehss.cosim.ssp_write import pack_ssp
 from fmu_support.timegrid import snapped_interval
 from tests.cosim.conftest import NOMINAL_CTRL, NOMINAL_PLANT, H, recurrence, tiny_system
 
@@ -110,7 +110,7 @@ def test_a_parameter_the_fmu_refuses_is_reported_at_initialization(tiny_ssp: Pat
 
 
 def test_each_instance_gets_its_own_log_messages(tiny_fmus: dict[str, Path]) -> None:
-    from ehss.fmu_instance import instance
+    from ehss.cosim.fmu_instance import instance
 
     # fmpy's logger proxy keeps one Python logger per process: the first instance's error used
     # to reach the instance created last

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehss.atomic import atomic_path
 from ehss.cli import main
-from ehss.master import Result, simulate_ssp
-from ehss.metrics import tracking_metrics
-from ehss.results import read_csv, write_csv, write_run
+from ehss.cosim.master import Result, simulate_ssp
+from ehss.files.atomic import atomic_path
+from ehss.studies.metrics import tracking_metrics
+from ehss.studies.results import read_csv, write_csv, write_run
 
 
 def test_the_csv_has_a_quoted_header_time_first_and_full_precision(

@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehss.master import simulate_ssp
-from ehss.packages import build_packages, load_table
-from ehss.ssp import NS, SspError, open_ssp, parse_xml, read_ssd
-from ehss.ssp_write import pack_ssp, ssd_text
+from ehss.components.packages import build_packages, load_table
+from ehss.cosim.master import simulate_ssp
+from ehss.cosim.ssp import NS, SspError, open_ssp, parse_xml, read_ssd
+from ehss.cosim.ssp_write import pack_ssp, ssd_text
 from tests.cosim.conftest import NOMINAL_CTRL, NOMINAL_PLANT, tiny_system
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -130,7 +130,7 @@ def test_the_master_equals_the_monolithic_loop_bit_for_bit(
     from controller_fmu.pid import PidController
     from controller_fmu.readback import ReadbackLoop
     from controller_fmu.trajectories import SCENARIOS
-    from ehss.monolithic import run_closed_loop
+    from ehss.components.monolithic import run_closed_loop
     from plant_fmu.model import EhssPlant
 
     build_packages(fmu_dir, tmp_path)
@@ -165,7 +165,7 @@ def test_build_outputs_have_the_usual_permissions(fmu_dir: Path, tmp_path: Path)
     import os
     import stat
 
-    from ehss.packages import build_packages
+    from ehss.components.packages import build_packages
 
     built = build_packages(fmu_dir, tmp_path).built
     mask = os.umask(0o022)
