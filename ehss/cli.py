@@ -79,7 +79,7 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _hosts(args: argparse.Namespace) -> int:
-    from ehss.files.atomic import atomic_path
+    from ehss.files.atomic import write_text
     from ehss.studies.hosts_report import ROWS, compare, disagreements, markdown
 
     if not args.stop > 0:
@@ -91,8 +91,7 @@ def _hosts(args: argparse.Namespace) -> int:
         overrides.setdefault(comp, {})[var] = value
     rows = compare(Path(args.fmus), args.stop, names, progress, args.loops, overrides)
     text = markdown(rows, args.stop, overrides)
-    with atomic_path(Path(args.out) / "hosts.md") as tmp:
-        tmp.write_text(text)
+    write_text(text, Path(args.out) / "hosts.md")
     print(text + f"\nwrote {Path(args.out) / 'hosts.md'}")
     for problem in disagreements(rows):
         print(f"ehss hosts: {problem}", file=sys.stderr)

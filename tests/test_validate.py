@@ -20,7 +20,7 @@ from fmpy import read_model_description
 
 from ehss.cli import main
 from ehss.components.build import FMUS
-from ehss.components.reference import REFERENCE_DIR, write_csv
+from ehss.components.reference import REFERENCE_DIR
 from ehss.cosim.validate import (
     FALLBACK_BAND,
     FOLDER,
@@ -34,6 +34,7 @@ from ehss.cosim.validate import (
 )
 from ehss.cosim.validate_hosts import run_on
 from ehss.cosim.validate_spread import FACTOR, Spread, held, write_tolerances
+from ehss.files.crosscheck import write_csv
 
 MODELS = [spec.model_identifier for spec in FMUS]
 

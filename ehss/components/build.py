@@ -24,9 +24,10 @@ from xml.etree import ElementTree
 import fmpy
 from pythonfmu.builder import FmuBuilder
 
+from ehss.components import catalogue
+from ehss.components.catalogue import ROOT
+from ehss.components.reference import ship
 from ehss.files.atomic import atomic_path
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 @dataclass(frozen=True)
@@ -38,13 +39,8 @@ class FmuSpec:
     packages: tuple[str | Path, ...]  # package folders: names under the repo root, or paths
 
 
-CONTROLLER_PACKAGES = ("fmu_support", "controller_fmu")
-FMUS: tuple[FmuSpec, ...] = (
-    FmuSpec("EhssPlant", "plant_fmu.slave:EhssPlantSlave", ("fmu_support", "plant_fmu")),
-    FmuSpec("ArcController", "controller_fmu.slaves:ArcControllerSlave", CONTROLLER_PACKAGES),
-    FmuSpec("RbfSmcController", "controller_fmu.slaves:RbfSmcControllerSlave", CONTROLLER_PACKAGES),
-    FmuSpec("EsoBcController", "controller_fmu.slaves:EsoBcControllerSlave", CONTROLLER_PACKAGES),
-    FmuSpec("PidController", "controller_fmu.slaves:PidControllerSlave", CONTROLLER_PACKAGES),
+FMUS: tuple[FmuSpec, ...] = tuple(
+    FmuSpec(m.model_identifier, m.slave, m.packages) for m in catalogue.models()
 )
 
 
@@ -192,9 +188,7 @@ def build_fmu(spec: FmuSpec, dest: Path, shim: Path) -> Path:
             sys.modules.pop(script.stem, None)
     fmu = Path(fmu)
     _swap_in_shim(fmu, spec, shim)
-    from ehss.components.reference import ship  # reference/ results into documentation/ and beside
-
-    ship(fmu, spec.model_identifier)
+    ship(fmu, spec.model_identifier)  # reference/ results into documentation/ and beside
     return fmu
 
 

@@ -3,20 +3,14 @@
 from __future__ import annotations
 
 import importlib
-from pathlib import Path
 
+from ehss.components.catalogue import ROOT, models
 from fmu_support.params import Param
 
 # the slaves' tables: exactly the parameters each FMU exposes, with its defaults
-SLAVES: tuple[str, ...] = (
-    "plant_fmu.slave:EhssPlantSlave",
-    "controller_fmu.slaves:ArcControllerSlave",
-    "controller_fmu.slaves:RbfSmcControllerSlave",
-    "controller_fmu.slaves:EsoBcControllerSlave",
-    "controller_fmu.slaves:PidControllerSlave",
-)
+SLAVES: tuple[str, ...] = tuple(m.slave for m in models())
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "parameters.md"
+DOC = ROOT / "docs" / "parameters.md"
 
 
 def _domain(p: Param) -> str:

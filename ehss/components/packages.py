@@ -1,5 +1,6 @@
 """Make the project's SSP packages, ``fmus/<controller>_<scenario>.ssp``, from the one table
-``ssp/packages.toml``: plant + controller wired, one parameter set named after the scenario.
+``ssp/packages.toml`` (wiring, scenarios) and the catalogue's controllers: plant + controller
+wired, one parameter set named after the scenario.
 
 Connectors are every input and output of each FMU (from its modelDescription, with the FMI
 type), parameter values take their type from the FMU too, and every package is read back and
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ehss.components.catalogue import CONTROLLERS, ROOT
 from ehss.cosim.ssp import (
     Component,
     Connection,
@@ -30,7 +32,6 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-ROOT = Path(__file__).resolve().parents[2]
 TABLE = ROOT / "ssp" / "packages.toml"
 
 
@@ -43,9 +44,12 @@ class PackageReport:
 
 
 def load_table(path: Path = TABLE) -> dict[str, Any]:
-    """The package table (``ssp/packages.toml``) as a dict."""
+    """The package table (``ssp/packages.toml``) as a dict; its ``controllers`` (loop name ->
+    model identifier) are the catalogue's unless the table names its own."""
     with open(path, "rb") as f:
-        return tomllib.load(f)
+        table = tomllib.load(f)
+    table.setdefault("controllers", {c.name: c.model_identifier for c in CONTROLLERS})
+    return table
 
 
 def _connectors(md: Any) -> tuple[Connector, ...]:

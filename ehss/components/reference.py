@@ -24,10 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ehss.components.build import FMUS, ROOT
+from ehss.components.catalogue import CONTROLLERS, PLANT, ROOT, models
 from ehss.cosim.validate import FOLDER, SUFFIXES, VariableCheck, read_csv, simulate, validate_fmu
 from ehss.cosim.validate_spread import measure, write_tolerances
-from ehss.files.atomic import atomic_path
+from ehss.files.atomic import atomic_path, write_text
+from ehss.files.crosscheck import write_csv
 
 REFERENCE_DIR = ROOT / "reference"
 START, STOP, STEP = 0.0, 2.0, 1e-3
@@ -36,28 +37,18 @@ MAX_VARIABLES = 9  # outputs per _ref.csv (with time: 10 columns)
 # a controller reads the plant's measurements and its valve readback
 _SENSORS = {"theta": "plant.theta", "p_L": "plant.p_L", "u_applied": "plant.u_applied"}
 LOOPS = {  # which recorded loop drives each FMU: the SSP package, and its columns per input
-    "EhssPlant": ("arc_slow", {"u": "ctrl.u"}),
-    "ArcController": ("arc_slow", _SENSORS),
-    "RbfSmcController": ("rbf_smc_slow", _SENSORS),
-    "EsoBcController": ("eso_bc_slow", _SENSORS),
-    "PidController": ("pid_slow", _SENSORS),
+    PLANT.model_identifier: (PLANT.reference_loop, {"u": "ctrl.u"}),
+    **{c.model_identifier: (c.reference_loop, _SENSORS) for c in CONTROLLERS},
 }
 
 
-def write_csv(path: Path, columns: dict[str, np.ndarray], digits: int | None = 12) -> None:
-    """Cross-check CSV: quoted header, ``time`` first, ``digits`` significant digits (None:
-    the shortest text that reads back as the same double)."""
-    names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
-    text = repr if digits is None else (lambda x: f"{x:.{digits}g}")
-    lines = [",".join(f'"{n}"' for n in names)]
-    lines += [",".join(text(float(x)) for x in row) for row in data]
-    path.write_text("\n".join(lines) + "\n")
+REF_DIGITS = 12  # significant digits of a _ref.csv (its inputs are written to the last bit)
 
 
 def write_opt(path: Path) -> None:
-    path.write_text(
-        f"StartTime, {START!r}\nStopTime, {STOP!r}\nStepSize, {STEP!r}\nRelTol, {REL_TOL!r}\n"
+    write_text(
+        f"StartTime, {START!r}\nStopTime, {STOP!r}\nStepSize, {STEP!r}\nRelTol, {REL_TOL!r}\n",
+        path,
     )
 
 
@@ -81,7 +72,7 @@ def generate(fmus: Path, dest: Path = REFERENCE_DIR) -> list[Path]:
     dest.mkdir(parents=True, exist_ok=True)
     loops: dict[str, dict[str, np.ndarray]] = {}
     written = []
-    for spec in FMUS:
+    for spec in models():
         model = spec.model_identifier
         fmu = Path(fmus) / f"{model}.fmu"
         package, wiring = LOOPS[model]
@@ -99,7 +90,7 @@ def generate(fmus: Path, dest: Path = REFERENCE_DIR) -> list[Path]:
         opts = {"StartTime": START, "StopTime": STOP, "StepSize": STEP, "RelTol": REL_TOL}
         result = simulate(fmu, read_csv(inputs), opts, names)  # from the file as shipped
         ref = dest / f"{model}_ref.csv"
-        write_csv(ref, {"time": result["time"], **{n: result[n] for n in names}})
+        write_csv(ref, {"time": result["time"], **{n: result[n] for n in names}}, REF_DIGITS)
         tol = write_tolerances(dest / f"{model}_tol.csv", measure(fmu, ref))
         written += [inputs, ref, opt, tol]
     return written
@@ -139,7 +130,7 @@ def ship(fmu: Path, model: str, folder: Path = REFERENCE_DIR) -> list[Path]:
 def update(fmus: Path, dest: Path = REFERENCE_DIR) -> list[Path]:
     """``generate`` from the FMUs in ``fmus``, then ship the new files into them."""
     written = generate(fmus, dest)
-    for spec in FMUS:
+    for spec in models():
         ship(Path(fmus) / f"{spec.model_identifier}.fmu", spec.model_identifier, dest)
     return written
 
@@ -147,7 +138,7 @@ def update(fmus: Path, dest: Path = REFERENCE_DIR) -> list[Path]:
 def check_all(fmus: Path, folder: Path = REFERENCE_DIR) -> dict[str, list[VariableCheck]]:
     """Every FMU in ``fmus`` validated against the committed references in ``folder``."""
     checks = {}
-    for spec in FMUS:
+    for spec in models():
         model = spec.model_identifier
         ref = folder / f"{model}_ref.csv"
         checks[f"{model}.fmu vs {ref}"] = validate_fmu(Path(fmus) / f"{model}.fmu", reference=ref)

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ehss.cosim.fmi_values import fmi_integer_problem
+from ehss.files import crosscheck
 
 TUBE_BAND = 0.1  # --tube: band half-width, fraction of the reference signal's range
 TUBE_MAX_OUTSIDE = 0.1  # --tube: fraction of samples allowed outside the band
@@ -126,10 +127,8 @@ def read_opt(path: Path) -> dict[str, float]:
 
 def read_csv(path: Path) -> np.ndarray:
     """A cross-check CSV (quoted header, first column ``time``) as a structured array."""
-    from fmpy.util import read_csv as fmpy_read_csv
-
     try:
-        data = fmpy_read_csv(str(path))
+        data = crosscheck.read_csv(path)
     except (OSError, ValueError, IndexError) as err:
         raise ValidationError(f"{path}: not a readable CSV ({err})") from None
     if not data.dtype.names or data.dtype.names[0] != "time" or len(data) < 2:

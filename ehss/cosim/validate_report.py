@@ -3,12 +3,12 @@ and a plot of reference, result and band for each failing variable."""
 
 from __future__ import annotations
 
-import json
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
 from ehss.cosim.validate import VariableCheck
+from ehss.files import atomic
 from ehss.files.atomic import atomic_path
 
 
@@ -23,9 +23,7 @@ def summary(fmu: str, checks: Sequence[VariableCheck]) -> dict:
 
 
 def write_json(path: Path, fmu: str, checks: Sequence[VariableCheck]) -> Path:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(summary(fmu, checks), indent=2) + "\n")
-    return Path(path)
+    return atomic.write_json(summary(fmu, checks), Path(path))
 
 
 def _message(c: VariableCheck) -> str:

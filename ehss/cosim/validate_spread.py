@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ehss.cosim.validate import ValidationError, read_csv, read_opt, reference_files, simulate
+from ehss.files.atomic import write_text
 
 FACTOR = 4.0  # default band / measured spread (docs/hosts.md: the margins it leaves)
 INTEGRATOR = "rel_tol"  # a parameter that, if the FMU has it, is varied to a tenth
@@ -155,5 +156,4 @@ def write_tolerances(path: Path, spread: Spread) -> Path:
     lines = ['"variable","atol","spread","peak"']
     band = spread.band()
     lines += [f'"{n}",{band[n]:.6g},{spread.of(n):.6g},{spread.peak[n]:.6g}' for n in spread.names]
-    Path(path).write_text("\n".join(lines) + "\n")
-    return Path(path)
+    return write_text("\n".join(lines) + "\n", Path(path))

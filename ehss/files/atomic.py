@@ -1,12 +1,15 @@
-"""Atomic file replacement: write beside the target, then rename onto it."""
+"""Atomic file replacement: write beside the target, then rename onto it; the one text and JSON
+writer of the host side."""
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 
 def _umask() -> int:
@@ -31,3 +34,18 @@ def atomic_path(target: Path) -> Iterator[Path]:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_text(text: str, target: Path) -> Path:
+    """``text`` into ``target`` (UTF-8, ``\\n`` line ends), atomically and synced to disk."""
+    target = Path(target)
+    with atomic_path(target) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    return target
+
+
+def write_json(doc: Any, target: Path) -> Path:
+    """``doc`` as indented JSON with a final newline, atomically (``write_text``)."""
+    return write_text(json.dumps(doc, indent=2) + "\n", target)

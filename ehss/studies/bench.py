@@ -11,7 +11,6 @@ the process that ran the loop (each loop runs in a fresh process, so the figures
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import resource
 import statistics
@@ -21,23 +20,17 @@ from typing import Any
 
 import numpy as np
 
-LOOPS = ("arc", "rbf_smc", "eso_bc", "pid")
+from ehss.components import catalogue
+from ehss.files import atomic
+
+LOOPS = catalogue.names()
 SCENARIO = "slow"
 
 
 def _controller_core(loop: str) -> Any:
-    from controller_fmu.arc import ArcController, RbfSmcController
-    from controller_fmu.eso_bc import EsoBcController
-    from controller_fmu.pid import PidController
     from controller_fmu.trajectories import SCENARIOS
 
-    cls = {
-        "arc": ArcController,
-        "rbf_smc": RbfSmcController,
-        "eso_bc": EsoBcController,
-        "pid": PidController,
-    }[loop]
-    return cls(**SCENARIOS[SCENARIO])
+    return catalogue.load(catalogue.controller(loop).core)(**SCENARIOS[SCENARIO])
 
 
 def _bench_loop(loop: str, fmus_dir: str, runs: int, stop: float, step: float) -> dict:
@@ -136,7 +129,4 @@ def table(report: dict[str, Any]) -> str:
 
 
 def write_json(report: dict[str, Any], path: Path | str) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2) + "\n")
-    return path
+    return atomic.write_json(report, Path(path))

@@ -9,7 +9,6 @@ figures the paper's section 5.2 prints in its text; the rest of Tables 3-4 is no
 from __future__ import annotations
 
 import math
-import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ehss.studies.reproduce import (
+from ehss.components import catalogue
+from ehss.studies.tasks import (
     CONTROLLERS,
     ORDERS,
     PLANTS,
@@ -27,11 +27,10 @@ from ehss.studies.reproduce import (
     SUMMARY_FILES,
     Outcome,
     Task,
-    write_text,
 )
 
-LABELS = {"arc": "ARC (proposed)", "rbf_smc": "RBF-SMC", "eso_bc": "ESO-BC", "pid": "PID"}
-SHORT = {"arc": "ARC", "rbf_smc": "RBF-SMC", "eso_bc": "ESO-BC", "pid": "PID"}
+LABELS = catalogue.labels()
+SHORT = catalogue.labels(short=True)
 INDEXES = {"max_deg": "M_e [deg]", "mean_deg": "mu_e [deg]", "std_deg": "sigma_e [deg]"}
 TABLE_NO = {"slow": 3, "fast": 4}
 TRAJECTORY = {"slow": "slow-motion trajectory (65)", "fast": "fast-motion trajectory (66)"}
@@ -532,32 +531,6 @@ def write_figures(outcomes: Mapping[Task, Outcome], folder: Path, stop: float) -
 # -- docs/results.md ---------------------------------------------------------------------------
 
 
-def write_docs(
-    docs: Path,
-    out: Path,
-    summaries: Summaries,
-    checks: Sequence[Check],
-    jacobi_checks: Sequence[Check],
-    meta: Mapping[str, Any],
-    sampling: Mapping[str, Any] | None,
-) -> list[Path]:
-    """Copy the figures into ``docs/figures/`` and write ``docs/results.md``
-    (ehss.studies.report_docs)."""
-    from ehss.studies.report_docs import results_markdown
-
-    written = []
-    src = Path(out) / "figures"
-    dest = Path(docs) / "figures"
-    for png in sorted(src.rglob("*.png")):
-        target = dest / png.relative_to(src)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(png, target)
-        written.append(target)
-    text = results_markdown(summaries, checks, jacobi_checks, meta, sampling)
-    written.append(write_text(text, Path(docs) / "results.md"))
-    return written
-
-
 __all__ = [
     "Check",
     "PAPER",
@@ -568,6 +541,5 @@ __all__ = [
     "sampling_markdown",
     "step_checks",
     "tables_markdown",
-    "write_docs",
     "write_figures",
 ]

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import math
 import re
+import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from controller_fmu.arc_parameters import ETA2_RBF_SMC
+from ehss.files.atomic import write_text
 from ehss.studies.report import (
     ARC_BOUNDS,
     CONTROLLERS,
@@ -388,3 +390,26 @@ samples at whole milliseconds so that the figures compare with the 1 kHz ones.
 
 {wall}
 """
+
+
+def write_docs(
+    docs: Path,
+    out: Path,
+    summaries: Summaries,
+    checks: Sequence[Check],
+    jacobi_checks: Sequence[Check],
+    meta: Mapping[str, Any],
+    sampling: Mapping[str, Any] | None,
+) -> list[Path]:
+    """Copy the figures into ``docs/figures/`` and write ``docs/results.md``."""
+    written = []
+    src = Path(out) / "figures"
+    dest = Path(docs) / "figures"
+    for png in sorted(src.rglob("*.png")):
+        target = dest / png.relative_to(src)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(png, target)
+        written.append(target)
+    text = results_markdown(summaries, checks, jacobi_checks, meta, sampling)
+    written.append(write_text(text, Path(docs) / "results.md"))
+    return written

@@ -27,103 +27,37 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass
-from multiprocessing import get_context
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ehss.cosim.master import SimulationError, SimulationInterrupted, simulate_ssp
-from ehss.files.atomic import atomic_path
+from ehss.files.atomic import write_json, write_text
+from ehss.processes.pool import run_pooled
+from ehss.studies import report, report_docs
 from ehss.studies.metrics import tracking_metrics
 from ehss.studies.results import loop_metrics
-
-CONTROLLERS = ("arc", "rbf_smc", "eso_bc", "pid")  # the paper's order in Tables 3-4
-SCENARIOS = ("slow", "fast")  # eqs. (65), (66)
-PLANTS = {"true": 0.0, "smooth": 100.0}  # plant variant -> c_f [s/rad]
-ORDERS = ("gs", "jacobi")
-METRICS = ("max_deg", "mean_deg", "std_deg", "max_abs_u", "mean_abs_du", "chattering_v")
-STEP = 1e-3  # the paper's 1 kHz
-STOP = 20.0  # section 5: 0-20 s
-SAMPLING_STEPS = (1e-3, 5e-4, 1e-4)
-# summary file of each (plant, order)
-SUMMARY_FILES = {
-    ("true", "gs"): "summary.json",
-    ("smooth", "gs"): "summary_smooth_friction.json",
-    ("true", "jacobi"): "summary_jacobi.json",
-    ("smooth", "jacobi"): "summary_smooth_friction_jacobi.json",
-}
+from ehss.studies.tasks import (
+    CONTROLLERS,
+    METRICS,
+    ORDERS,
+    PLANTS,
+    SAMPLING_STEPS,
+    SCENARIOS,
+    STEP,
+    STOP,
+    SUMMARY_FILES,
+    Outcome,
+    Task,
+)
 
 
 class ReproduceError(RuntimeError):
     """The reproduction cannot start (bad arguments, packages missing), with one line why."""
-
-
-@dataclass(frozen=True, order=True)
-class Task:
-    """One run: a controller on a trajectory, a plant variant, a master order, step and stop."""
-
-    controller: str
-    scenario: str
-    plant: str  # a key of PLANTS
-    order: str = "gs"
-    step: float = STEP
-    stop: float = STOP
-
-    @property
-    def c_f(self) -> float:
-        return PLANTS[self.plant]
-
-    @property
-    def package(self) -> str:
-        return f"{self.controller}_{self.scenario}.ssp"
-
-    @property
-    def traces(self) -> bool:
-        """Whether the worker returns the recorded columns (the figures' runs: GS at 1 kHz)."""
-        return self.order == "gs" and self.step == STEP
-
-    @property
-    def cost(self) -> float:
-        """Relative run time, to start the longest runs first."""
-        return self.stop / self.step
-
-    def label(self) -> str:
-        return (
-            f"{self.controller} {self.scenario} c_f={self.c_f:g} {self.order} "
-            f"h={self.step:g} 0-{self.stop:g}s"
-        )
-
-
-@dataclass
-class Outcome:
-    """What one run gave: metrics of the rows it completed (None if none), its completeness,
-    the FMU error if any, wall times, and the recorded columns when ``task.traces``."""
-
-    task: Task
-    metrics: dict[str, float] | None
-    complete: bool
-    error: str | None
-    time_reached: float
-    wall_time: float  # of the master loop
-    total_time: float  # of the worker's call, loading included
-    columns: dict[str, np.ndarray] | None = None
-
-    @property
-    def finite(self) -> bool:
-        """Complete, and every metric a finite number."""
-        return (
-            self.complete
-            and self.metrics is not None
-            and all(math.isfinite(v) for v in self.metrics.values())
-        )
 
 
 def main_tasks(stop: float = STOP) -> list[Task]:
@@ -186,11 +120,6 @@ def run_task(fmus: Path, task: Task) -> Outcome:
     )
 
 
-def _ignore_sigint() -> None:
-    """Pool workers leave Ctrl-C to the parent, which cancels what has not started."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def run_tasks(
     tasks: Iterable[Task],
     fmus: Path,
@@ -207,22 +136,11 @@ def run_tasks(
         if note is not None:
             note(outcome, len(outcomes), len(todo))
 
-    if jobs == 1:
-        try:
-            for task in todo:
-                finished(run_task(fmus, task))
-        except SimulationInterrupted:  # Ctrl-C inside a run: the master stopped it cleanly
-            raise KeyboardInterrupt from None
-        return outcomes
-    pool = ProcessPoolExecutor(jobs, mp_context=get_context("spawn"), initializer=_ignore_sigint)
-    try:
-        pending = {pool.submit(run_task, fmus, t) for t in todo}
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                finished(fut.result())
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    try:  # pool workers leave Ctrl-C to this process, which cancels what has not started
+        for outcome in run_pooled(run_task, [(fmus, t) for t in todo], jobs):
+            finished(outcome)
+    except SimulationInterrupted:  # Ctrl-C inside a run here: the master stopped it cleanly
+        raise KeyboardInterrupt from None
     return outcomes
 
 
@@ -258,20 +176,6 @@ def run_record(outcome: Outcome) -> dict[str, Any]:
         "wall_time_s": outcome.wall_time,
         "metrics": {k: _number(v) for k, v in (outcome.metrics or {}).items()} or None,
     }
-
-
-def write_json(doc: Any, target: Path) -> Path:
-    """``doc`` as indented JSON, atomically."""
-    with atomic_path(Path(target)) as tmp:
-        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    return Path(target)
-
-
-def write_text(text: str, target: Path) -> Path:
-    """``text`` into ``target``, atomically."""
-    with atomic_path(Path(target)) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return Path(target)
 
 
 def _commit() -> str | None:
@@ -323,8 +227,6 @@ def reproduce(
     listed in the module docstring; returns ``{"checks": [...], "tables": str, "files": [...],
     "wall_time_s": float}``. It never fails because a figure of the paper is not met: the
     check list says so."""
-    from ehss.studies import report
-
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     check_arguments(fmus, jobs, stop, sampling_stop)
     out = Path(out)
@@ -387,7 +289,7 @@ def reproduce(
     if docs is not None:
         if sampling_doc is None and (out / "sampling.json").is_file():
             sampling_doc = json.loads((out / "sampling.json").read_text(encoding="utf-8"))
-        files += report.write_docs(
+        files += report_docs.write_docs(
             Path(docs), out, summaries, checks, jacobi_checks, meta, sampling_doc
         )
     return {
@@ -419,8 +321,6 @@ def regenerate(out: Path, docs: Path | None = None) -> dict[str, Any]:
     """Rewrite ``tables.md``, ``sampling.md`` and (with ``docs``) the report from the JSON files
     a reproduction left in ``out``, without running anything; the figures are the ones in
     ``out/figures``. Returns what ``reproduce`` returns."""
-    from ehss.studies import report
-
     out = Path(out)
     try:
         doc = json.loads((out / "runs.json").read_text(encoding="utf-8"))
@@ -441,7 +341,7 @@ def regenerate(out: Path, docs: Path | None = None) -> dict[str, Any]:
         sampling_doc = json.loads((out / "sampling.json").read_text(encoding="utf-8"))
         files.append(write_text(report.sampling_markdown(sampling_doc), out / "sampling.md"))
     if docs is not None:
-        files += report.write_docs(
+        files += report_docs.write_docs(
             Path(docs), out, summaries, checks, jacobi_checks, meta, sampling_doc
         )
     return {

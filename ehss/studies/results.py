@@ -9,48 +9,31 @@ cannot be taken for a complete run.
 
 from __future__ import annotations
 
-import json
 import math
-import os
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
 
 from ehss.cosim.master import Result
-from ehss.files.atomic import atomic_path
+from ehss.files import atomic, crosscheck
+from ehss.files.atomic import write_text
+from ehss.files.crosscheck import csv_text
 from ehss.files.names import check_plain_name
 from ehss.studies.metrics import tracking_metrics
 
 
-def _write_text(target: Path, write: Callable[[TextIO], None]) -> Path:
-    with atomic_path(target) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    return target
-
-
 def write_csv(result: Result, target: Path) -> Path:
     """CSV in the FMI cross-check style: quoted header, ``time`` first, full precision."""
-    header = ",".join(f'"{name}"' for name in ("time", *result.names))
     data = np.column_stack([result.time, result.values])
-
-    def write(f: TextIO) -> None:
-        f.write(header + "\n")
-        for row in data.tolist():  # repr: the shortest text that reads back the same double
-            f.write(",".join(map(repr, row)) + "\n")
-
-    return _write_text(Path(target), write)
+    return write_text(csv_text(("time", *result.names), data), Path(target))
 
 
 def read_csv(path: Path) -> tuple[tuple[str, ...], np.ndarray]:
     """(column names, values) of a CSV written by ``write_csv``."""
-    with open(path, encoding="utf-8") as f:
-        names = tuple(n.strip().strip('"') for n in f.readline().strip().split(","))
-        data = np.loadtxt(f, delimiter=",", ndmin=2)
-    return names, data
+    table = np.atleast_1d(crosscheck.read_csv(path))
+    names = tuple(table.dtype.names or ())
+    return names, np.column_stack([table[n] for n in names])
 
 
 def _component_with(result: Result, *variables: str) -> str | None:
@@ -99,7 +82,7 @@ def summary(result: Result) -> dict[str, Any]:
 def write_json(result: Result, target: Path) -> Path:
     """The ``summary`` of a run as JSON."""
     doc = summary(result)
-    return _write_text(Path(target), lambda f: f.write(json.dumps(doc, indent=2) + "\n"))
+    return atomic.write_json(doc, Path(target))
 
 
 def plot_loop(result: Result, target: Path) -> Path | None:
@@ -130,7 +113,7 @@ def plot_loop(result: Result, target: Path) -> Path | None:
             ax.grid(True, alpha=0.3)
         fig.suptitle(str(result.settings.get("system", "")))
         fig.tight_layout()
-        with atomic_path(Path(target)) as tmp:
+        with atomic.atomic_path(Path(target)) as tmp:
             fig.savefig(tmp, format="png", dpi=100)
     finally:
         plt.close(fig)

@@ -37,10 +37,8 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import closing
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -48,8 +46,9 @@ from ehss.components.packages import load_table
 from ehss.cosim import fmu_cache
 from ehss.cosim.master import SimulationError, SimulationInterrupted, simulate_ssp
 from ehss.cosim.ssp import open_ssp
-from ehss.files.atomic import atomic_path
+from ehss.files.atomic import atomic_path, write_json, write_text
 from ehss.files.names import plain_name_problem
+from ehss.processes.pool import run_pooled
 from ehss.processes.signals import sigterm_as_sigint
 from ehss.studies.metrics import tracking_metrics
 from ehss.studies.sweep_spec import SweepSpec, check_support, draw, load_spec
@@ -273,11 +272,9 @@ class _Appender:
             if header != ",".join(self.columns):
                 raise SweepError(f"{path}: its columns are not this spec's; use --restart")
             if not text.endswith("\n"):  # cut short by an interruption: drop the partial row
-                with atomic_path(path) as tmp:
-                    tmp.write_text(text[: text.rfind("\n") + 1], encoding="utf-8")
+                write_text(text[: text.rfind("\n") + 1], path)
         else:
-            with atomic_path(path) as tmp:
-                tmp.write_text(",".join(self.columns) + "\n", encoding="utf-8")
+            write_text(",".join(self.columns) + "\n", path)
         self.file = open(path, "a", encoding="utf-8", newline="")  # noqa: SIM115 (closed by close)
 
     def append(self, row: Mapping[str, Any]) -> None:
@@ -396,8 +393,7 @@ def _freeze(
         "spec": spec.to_dict(),
         "packages": {n: hashlib.sha256(d).hexdigest() for n, d in data.items()},
     }
-    with atomic_path(out / SPEC_FILE) as tmp:
-        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    write_json(doc, out / SPEC_FILE)
     for name in (previous or {}).get("packages", {}):
         if name not in data and plain_name_problem(name) is None:
             (frozen / f"{name}.ssp").unlink(missing_ok=True)
@@ -462,11 +458,11 @@ def _exit_worker() -> NoReturn:
 
 
 def _worker_start(parent: int) -> None:
-    """Initializer of a pool worker. Ctrl-C is left to the parent, which stops the sweep
-    between samples. A thread watches for the parent's death (a SIGKILLed sweep never sends
-    the shutdown its workers wait for) and for SIGTERM: then an idle worker exits at once, a
-    busy one interrupts its sample (its temporary folders removed) and exits after it."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """Initializer of a pool worker (which leaves Ctrl-C to the parent: it stops the sweep
+    between samples, ehss.processes.pool). A thread watches for the parent's death (a SIGKILLed
+    sweep never sends the shutdown its workers wait for) and for SIGTERM: then an idle worker
+    exits at once, a busy one interrupts its sample (its temporary folders removed) and exits
+    after it."""
     signal.signal(signal.SIGTERM, lambda signum, frame: _WORKER.update(stop=True))
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
 
@@ -501,20 +497,8 @@ def _local(tasks: Sequence[Task], packages: Mapping[str, Path], workers: int) ->
         for task in tasks:
             yield run_sample(packages[task.package], task)
         return
-    pool = ProcessPoolExecutor(
-        workers,
-        mp_context=get_context("spawn"),
-        initializer=_worker_start,
-        initargs=(os.getpid(),),
-    )
-    try:
-        pending = {pool.submit(_pooled, packages[t.package], t) for t in tasks}
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield fut.result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    jobs = [(packages[t.package], t) for t in tasks]
+    yield from run_pooled(_pooled, jobs, workers, _worker_start, (os.getpid(),))
 
 
 def _dask(tasks: Sequence[Task], packages: Mapping[str, Path], address: str) -> Iterator[dict]:

@@ -18,9 +18,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ehss.files.atomic import atomic_path
+from ehss.components import catalogue
+from ehss.files.atomic import atomic_path, write_text
 from ehss.studies.sweep_grid import NOMINAL_LEVEL, GridBlock, block_samples
-from ehss.studies.sweep_report import LABELS
 from ehss.studies.sweep_spec import SweepSpec
 from fmu_support.params import defaults
 from plant_fmu.parameters import PLANT_PARAMETERS
@@ -50,7 +50,7 @@ Key = tuple[str, str, str, int]  # loop, scenario, order, sample
 
 
 def _label(loop: str) -> str:
-    return LABELS.get(loop, loop)
+    return catalogue.labels(short=True).get(loop, loop)
 
 
 def _slug(text: str) -> str:
@@ -355,8 +355,7 @@ def write_grid_report(rows: Sequence[Mapping[str, Any]], spec: SweepSpec, out: P
     writer = csv.DictWriter(buf, GRID_COLUMNS, lineterminator="\n")
     writer.writeheader()
     writer.writerows(grid_table(rows, spec))
-    with atomic_path(out / "grid.csv") as tmp:
-        tmp.write_text(buf.getvalue(), encoding="utf-8")
+    write_text(buf.getvalue(), out / "grid.csv")
     paths = [out / "grid.csv"]
     for i in range(len(spec.grid)):
         if has_run(rows, spec, i):

@@ -23,11 +23,12 @@ from typing import Any
 
 import numpy as np
 
-from ehss.files.atomic import atomic_path
+from ehss.components import catalogue
+from ehss.files.atomic import atomic_path, write_text
 from ehss.studies.sweep import TABLE, nominal_plant, read_table, sorted_rows
 from ehss.studies.sweep_spec import SweepSpec
 
-LABELS = {"arc": "ARC", "rbf_smc": "RBF-SMC", "eso_bc": "ESO-BC", "pid": "PID"}
+LABELS = catalogue.labels(short=True)
 SUMMARY_COLUMNS = (
     "loop",
     "scenario",
@@ -277,8 +278,7 @@ def write_report(spec: SweepSpec, out: Path) -> list[Path]:
     writer = csv.DictWriter(buf, SUMMARY_COLUMNS, lineterminator="\n")
     writer.writeheader()
     writer.writerows(summary)
-    with atomic_path(out / "summary.csv") as tmp:
-        tmp.write_text(buf.getvalue(), encoding="utf-8")
+    write_text(buf.getvalue(), out / "summary.csv")
     total = spec.samples * len(spec.loops) * len(spec.scenarios) * len(spec.orders)
     wall, engines = _wall_time(out)
     cpu_s = sum(r["cpu_s"] for r in rows)
@@ -323,8 +323,7 @@ def write_report(spec: SweepSpec, out: Path) -> list[Path]:
             worst_table(rows, summary, spec, nominal),
             "",
         ]
-    with atomic_path(out / "report.md") as tmp:
-        tmp.write_text("\n".join(head + body), encoding="utf-8")
+    write_text("\n".join(head + body), out / "report.md")
     return [*paths, out / "report.md"]
 
 
@@ -357,8 +356,7 @@ def publish(spec: SweepSpec, out: Path, docs: Path, command: str) -> list[Path]:
         new = old[: old.index(begin)] + section + old[old.index(end) + len(end) :]
     else:
         new = old.rstrip() + "\n\n" + section + "\n"
-    with atomic_path(page) as tmp:
-        tmp.write_text(new, encoding="utf-8")
+    write_text(new, page)
     return [*copied, page]
 
 
