@@ -1,19 +1,8 @@
-"""Every FMU slave class of the project, for tests that go over all FMUs."""
+"""Every FMU slave class of the project, for tests that go over all FMUs (from the catalogue)."""
 
 from __future__ import annotations
 
-from controller_fmu.slaves import (
-    ArcControllerSlave,
-    EsoBcControllerSlave,
-    PidControllerSlave,
-    RbfSmcControllerSlave,
-)
-from plant_fmu.slave import EhssPlantSlave
+from ehss.components import catalogue
 
-CONTROLLER_SLAVES = (
-    ArcControllerSlave,
-    RbfSmcControllerSlave,
-    EsoBcControllerSlave,
-    PidControllerSlave,
-)
-SLAVES = (EhssPlantSlave, *CONTROLLER_SLAVES)
+CONTROLLER_SLAVES = tuple(catalogue.load(c.slave) for c in catalogue.CONTROLLERS)
+SLAVES = (catalogue.load(catalogue.PLANT.slave), *CONTROLLER_SLAVES)
