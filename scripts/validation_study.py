@@ -36,7 +36,7 @@ from fmpy import read_model_description
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ehss.components.reference import REFERENCE_DIR, write_csv  # noqa: E402
+from ehss.components.reference import REFERENCE_DIR  # noqa: E402
 from ehss.cosim.validate import (  # noqa: E402
     Tolerance,
     VariableCheck,
@@ -47,6 +47,7 @@ from ehss.cosim.validate import (  # noqa: E402
 )
 from ehss.cosim.validate_hosts import run_on  # noqa: E402
 from ehss.cosim.validate_spread import held  # noqa: E402
+from ehss.files.crosscheck import write_csv  # noqa: E402
 
 PARAMETERS = {
     "EhssPlant": (

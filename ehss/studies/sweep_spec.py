@@ -6,7 +6,7 @@ samples, a seed, and a distribution for any plant parameter of ``PLANT_PARAMETER
 study, ehss.studies.sweep_grid) ``[[grid]]`` blocks of levels in place of ``samples`` and the
 random draws::
 
-    loops = ["arc", "pid"]          # controllers of ssp/packages.toml
+    loops = ["arc", "pid"]          # controllers of the catalogue (ehss.components.catalogue)
     scenarios = ["slow", "fast"]
     samples = 200
     seed = 2024
@@ -192,7 +192,7 @@ def load_spec(
     path: Path, controllers: Mapping[str, Any], scenarios: Mapping[str, Any]
 ) -> SweepSpec:
     """Read and check the spec at ``path`` (``.toml``, ``.yaml`` or ``.yml``); ``controllers``
-    and ``scenarios`` are the known loop and scenario names (ssp/packages.toml)."""
+    and ``scenarios`` are the known loop and scenario names (the catalogue, ssp/packages.toml)."""
     path = Path(path)
     where = path.name
     if path.exists() and not path.is_file():  # a FIFO or a device would block the read
