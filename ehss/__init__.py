@@ -10,7 +10,7 @@ The public API, imported lazily (``import ehss`` loads nothing heavy until a nam
   (components, connections, parameter sets; ``ehss.cosim.ssp``);
 - ``SspError``: a package that cannot be read;
 - ``validate_fmu``: an FMU's outputs against its shipped reference results
-(``ehss.cosim.validate``).
+  (``ehss.cosim.validate``).
 """
 
 from __future__ import annotations

@@ -15,11 +15,10 @@ It writes into ``out``: ``summary.json`` (true friction, GS), ``summary_smooth_f
 (smoothed, GS), ``summary_jacobi.json`` and ``summary_smooth_friction_jacobi.json`` (the same in
 Jacobi order), each ``{scenario: {controller: {max_deg, mean_deg, std_deg, max_abs_u,
 mean_abs_du, chattering_v}}}`` (a non-finite figure is ``null``); ``runs.json`` (every run:
-completeness, error, wall time, metrics); ``tables.md`` (ehss.studies.report); the paper's figures
-under
-``figures/``; with ``sampling``, ``sampling.json`` and ``sampling.md``; with ``docs``, the
-report ``docs/results.md`` and its figures in ``docs/figures/``. Nothing here knows a figure of
-ours: everything is regenerated from the runs.
+completeness, error, wall time, metrics); ``tables.md`` (ehss.studies.report); the paper's
+figures under ``figures/``; with ``sampling``, ``sampling.json`` and ``sampling.md``; with
+``docs``, the report ``docs/results.md`` and its figures in ``docs/figures/``. Nothing here knows
+a figure of ours: everything is regenerated from the runs.
 """
 
 from __future__ import annotations
