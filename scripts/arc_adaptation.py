@@ -23,8 +23,8 @@ from study_runner import run_all, study_parser
 
 from controller_fmu.arc import ArcController
 from controller_fmu.trajectories import SCENARIOS
-from ehss.metrics import tracking_metrics
-from ehss.monolithic import run_closed_loop
+from ehss.components.monolithic import run_closed_loop
+from ehss.studies.metrics import tracking_metrics
 from plant_fmu.model import EhssPlant
 from plant_fmu.parameters import PLANT_PARAMETERS
 

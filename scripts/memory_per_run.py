@@ -13,7 +13,7 @@ from pathlib import Path
 
 from study_runner import study_parser
 
-from ehss.master import simulate_ssp
+from ehss.cosim.master import simulate_ssp
 
 
 def rss_mb() -> float:

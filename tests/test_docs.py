@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from ehss.docgen import DOC, render
+from ehss.components.docgen import DOC, render
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = sorted([ROOT / "README.md", *(ROOT / "docs").glob("*.md")])
@@ -18,7 +18,9 @@ EXPLICIT_ANCHOR = re.compile(r"<a\s+(?:id|name)=\"([^\"]+)\"")
 
 
 def test_parameters_doc_matches_the_tables() -> None:
-    assert DOC.read_text() == render(), "run `python -m ehss.docgen` and commit docs/parameters.md"
+    assert DOC.read_text() == render(), (
+        "run `python -m ehss.components.docgen` and commit docs/parameters.md"
+    )
 
 
 def _prose(text: str) -> list[str]:

@@ -66,7 +66,7 @@ CASES: dict[str, tuple[list[str], str]] = {
 @pytest.fixture(scope="module")
 def packages(fmu_dir: Path) -> Path:
     """The built FMUs with their SSP packages beside them."""
-    from ehss.packages import build_packages
+    from ehss.components.packages import build_packages
 
     build_packages(fmu_dir)
     return fmu_dir
