@@ -198,8 +198,9 @@ def _reproduce(args: argparse.Namespace) -> int:
     from ehss.reproduce import regenerate, reproduce
 
     docs = Path(args.docs) if args.docs else None
+    spread = Path(args.spread) if args.spread else None
     report = (
-        regenerate(Path(args.out), docs)
+        regenerate(Path(args.out), docs, spread)
         if args.report_only
         else reproduce(
             Path(args.out),
@@ -210,6 +211,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             sampling_stop=args.sampling_stop,
             docs=docs,
             quiet=args.quiet,
+            spread=spread,
         )
     )
     print(report["tables"])
@@ -319,6 +321,12 @@ def make_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--docs", help="also write DOCS/results.md and DOCS/figures/")
     rep.add_argument("--quiet", action="store_true", help="no line per run")
+    rep.add_argument(
+        "--spread",
+        metavar="SWEEP",
+        help="folder of the numerical-noise sweep (ehss sweep ssp/sweeps/sensitivity.toml): "
+        "the ranges of the figures it spreads, kept as OUT/spread.json",
+    )
     rep.add_argument(
         "--report-only",
         action="store_true",

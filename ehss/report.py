@@ -105,6 +105,14 @@ def _m(summaries: Summaries, plant: str, order: str, scn: str, ctrl: str, key: s
     return math.nan if value is None else float(value)
 
 
+def _shown(
+    low: Summaries, high: Summaries, plant: str, order: str, s: str, c: str, key: str
+) -> str:
+    """A figure of a check's detail: its value, or its range ``low-high`` (ehss.sweep_spread)."""
+    lo, hi = _m(low, plant, order, s, c, key), _m(high, plant, order, s, c, key)
+    return fmt(lo) if fmt(lo) == fmt(hi) else f"{fmt(lo)}-{fmt(hi)}"
+
+
 def _every_run_within(
     summaries: Summaries,
     order: str,
@@ -113,8 +121,8 @@ def _every_run_within(
     limit: float,
     label: str,
 ) -> Check:
-    """Check that metric ``key`` [V] is <= ``limit`` in every run; names the runs over it, or
-    the largest."""
+    """Check that metric ``key`` [V] is <= ``limit`` in every run (``summaries``: the worst
+    ends); names the runs over it, or the largest."""
     values = {r: _m(summaries, r[0], order, r[1], r[2], key) for r in runs}
     over = [
         f"{c} {s} c_f={PLANTS[p]:g}: {fmt(v)} V"
@@ -130,9 +138,17 @@ def _every_run_within(
     return Check(f"{label} for every run", not over, detail)
 
 
-def step_checks(summaries: Summaries, order: str = "gs") -> list[Check]:
+def step_checks(
+    summaries: Summaries, order: str = "gs", ranges: Mapping | None = None
+) -> list[Check]:
     """The criteria that depend on the loop only (not on run completeness): chattering, max |u|,
-    the ordering, the ARC bounds, the PID figures; on ``summaries[(plant, order)]``."""
+    the ordering, the ARC bounds, the PID figures; on ``summaries[(plant, order)]``. A figure
+    with a range in ``ranges`` (ehss.sweep_spread: it spreads over the numerical-noise
+    ensemble) is judged at the worst end: its high end against a bound, a law's high end
+    below the next law's low end for the ordering, the end farther from the paper's figure."""
+    from ehss.sweep_spread import ends
+
+    low, high = ends(summaries, ranges)
     checks = []
     limit = u_max()
     runs = [(p, s, c) for p in PLANTS for s in SCENARIOS for c in CONTROLLERS]
@@ -140,13 +156,15 @@ def step_checks(summaries: Summaries, order: str = "gs") -> list[Check]:
         ("chattering_v", CHATTERING_MAX_V, f"chattering_v <= {CHATTERING_MAX_V} V"),
         ("max_abs_u", limit, f"max |u| <= u_max = {limit:g} V"),
     ):
-        checks.append(_every_run_within(summaries, order, runs, key, limit_v, label))
+        checks.append(_every_run_within(high, order, runs, key, limit_v, label))
     for p in PLANTS:
         for s in SCENARIOS:
             values = [_m(summaries, p, order, s, c, "max_deg") for c in ORDERING]
-            met = all(a < b for a, b in zip(values, values[1:], strict=False))
+            lows = [_m(low, p, order, s, c, "max_deg") for c in ORDERING]
+            highs = [_m(high, p, order, s, c, "max_deg") for c in ORDERING]
+            met = all(a < b for a, b in zip(highs, lows[1:], strict=False))
             chain = " < ".join(
-                f"{SHORT[c]} {fmt(v)}" for c, v in zip(ORDERING, values, strict=True)
+                f"{SHORT[c]} {_shown(low, high, p, order, s, c, 'max_deg')}" for c in ORDERING
             )
             ranked = sorted(
                 zip(values, ORDERING, strict=True), key=lambda x: (math.isnan(x[0]), x[0])
@@ -160,20 +178,24 @@ def step_checks(summaries: Summaries, order: str = "gs") -> list[Check]:
                 )
             )
     for (p, s), bound in ARC_BOUNDS.items():
-        v = _m(summaries, p, order, s, "arc", "max_deg")
+        v = _m(high, p, order, s, "arc", "max_deg")
+        shown = _shown(low, high, p, order, s, "arc", "max_deg")
+        worst = "" if shown == fmt(v) else "; its high end"
         checks.append(
             Check(
                 f"ARC M_e <= {bound} deg, {s}, c_f = {PLANTS[p]:g}",
                 v <= bound,
-                f"{fmt(v)} deg ({fmt(v / bound, 3)} x the bound)",
+                f"{shown} deg ({fmt(v / bound, 3)} x the bound{worst})",
             )
         )
     parts, ok = [], True
     for key in INDEXES:
-        ours, paper = _m(summaries, "true", order, "slow", "pid", key), PAPER[("slow", "pid", key)]
-        dev = ours / paper - 1.0
+        paper = PAPER[("slow", "pid", key)]
+        devs = [_m(ends_, "true", order, "slow", "pid", key) / paper - 1.0 for ends_ in (low, high)]
+        dev = max(devs, key=lambda d: abs(d) if math.isfinite(d) else math.inf)
         ok = ok and abs(dev) <= PID_TOLERANCE
-        parts.append(f"{INDEXES[key].split()[0]} {fmt(ours)} vs {paper} ({dev:+.0%})")
+        shown = _shown(low, high, "true", order, "slow", "pid", key)
+        parts.append(f"{INDEXES[key].split()[0]} {shown} vs {paper} ({dev:+.0%})")
     checks.append(
         Check(
             f"PID slow on c_f = 0 within {PID_TOLERANCE:.0%} of the paper's "
@@ -186,9 +208,11 @@ def step_checks(summaries: Summaries, order: str = "gs") -> list[Check]:
     return checks
 
 
-def check_list(summaries: Summaries, runs: Sequence[Outcome], order: str = "gs") -> list[Check]:
+def check_list(
+    summaries: Summaries, runs: Sequence[Outcome], order: str = "gs", ranges: Mapping | None = None
+) -> list[Check]:
     """The acceptance list on the runs of ``order``: every run finite (both plants, four
-    controllers, two trajectories), then ``step_checks``."""
+    controllers, two trajectories), then ``step_checks`` (at the worst end of ``ranges``)."""
     mine = [o for o in runs if o.task.order == order]
     bad = [f"{o.task.label()}: {o.error or 'non-finite metric'}" for o in mine if not o.finite]
     first = Check(
@@ -196,15 +220,24 @@ def check_list(summaries: Summaries, runs: Sequence[Outcome], order: str = "gs")
         not bad and bool(mine),
         f"{len(mine) - len(bad)} of {len(mine)}" + (": " + "; ".join(bad) if bad else ""),
     )
-    return [first, *step_checks(summaries, order)]
+    return [first, *step_checks(summaries, order, ranges)]
 
 
 # -- tables ------------------------------------------------------------------------------------
 
 
-def index_table(summaries: Summaries, scenario: str, order: str) -> str:
+def _range(ranges: Mapping | None, plant: str, order: str, s: str, c: str, key: str) -> Any:
+    """The (low, high) range of a figure in ``ranges`` (ehss.sweep_spread), or None."""
+    return (ranges or {}).get((plant, order), {}).get(s, {}).get(c, {}).get(key)
+
+
+def index_table(
+    summaries: Summaries, scenario: str, order: str, ranges: Mapping | None = None
+) -> str:
     """Table 3 (slow) or 4 (fast): M_e, mu_e, sigma_e per controller, the paper's known figure,
-    ours on both plants and ours / paper."""
+    ours on both plants and ours / paper; a figure with a range in ``ranges`` as its range."""
+    from ehss.sweep_spread import range_text
+
     head = ["Controller", "Index", "Paper"]
     for p in PLANTS:
         head += [f"ours, c_f = {PLANTS[p]:g}", "ratio"]
@@ -215,13 +248,22 @@ def index_table(summaries: Summaries, scenario: str, order: str) -> str:
             row = [LABELS[c] if i == 0 else "", INDEXES[key], fmt(paper)]
             for p in PLANTS:
                 ours = summaries[(p, order)][scenario][c][key]
-                row += [fmt(ours), _ratio(ours, paper)]
+                found = _range(ranges, p, order, scenario, c, key)
+                ratio = _ratio(ours, paper)
+                if found is not None and paper is not None:
+                    ratio = "-".join(_ratio(v, paper) for v in found)
+                row += [range_text(ours, found), ratio]
             lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
 
-def input_table(summaries: Summaries, scenario: str, order: str) -> str:
-    """max |u|, mean |du| and the chattering index per controller on both plants."""
+def input_table(
+    summaries: Summaries, scenario: str, order: str, ranges: Mapping | None = None
+) -> str:
+    """max |u|, mean |du| and the chattering index per controller on both plants (ranges as in
+    ``index_table``)."""
+    from ehss.sweep_spread import range_text
+
     head = ["Controller"]
     for p in PLANTS:
         cf = f"{PLANTS[p]:g}"
@@ -231,7 +273,10 @@ def input_table(summaries: Summaries, scenario: str, order: str) -> str:
         row = [LABELS[c]]
         for p in PLANTS:
             m = summaries[(p, order)][scenario][c]
-            row += [fmt(m["max_abs_u"]), fmt(m["mean_abs_du"]), fmt(m["chattering_v"])]
+            row += [
+                range_text(m[k], _range(ranges, p, order, scenario, c, k))
+                for k in ("max_abs_u", "mean_abs_du", "chattering_v")
+            ]
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
@@ -256,17 +301,32 @@ def order_cost_table(summaries: Summaries) -> str:
 
 
 def tables_body(
-    summaries: Summaries, checks: Sequence[Check], jacobi_checks: Sequence[Check], stop: float
+    summaries: Summaries,
+    checks: Sequence[Check],
+    jacobi_checks: Sequence[Check],
+    stop: float,
+    ranges: Mapping | None = None,
 ) -> str:
-    """The tables in both orders and the check lists, as Markdown sections (level 3)."""
+    """The tables in both orders and the check lists, as Markdown sections (level 3); a figure
+    with a range in ``ranges`` shows it."""
     out = []
     for order in ORDERS:
         for s in SCENARIOS:
+            index = index_table(summaries, s, order, ranges)
+            inputs = input_table(summaries, s, order, ranges)
             out.append(
                 f"### Table {TABLE_NO[s]}, {TRAJECTORY[s]}: {ORDER_LABEL[order]}, "
-                f"h = {STEP:g} s, 0-{stop:g} s\n\n{index_table(summaries, s, order)}\n\n"
-                f"Control input, {s}, {ORDER_LABEL[order]}:\n\n{input_table(summaries, s, order)}\n"
+                f"h = {STEP:g} s, 0-{stop:g} s\n\n{index}\n\n"
+                f"Control input, {s}, {ORDER_LABEL[order]}:\n\n{inputs}\n"
             )
+    if ranges:
+        from ehss.sweep_spread import SPREAD_FLAG
+
+        out.append(
+            f"A figure given as low-high spreads by more than {SPREAD_FLAG:.0%} over the "
+            "numerical-noise "
+            "ensemble (min-max, ssp/sweeps/sensitivity.toml); ratio: both ends over the paper's.\n"
+        )
     out.append(
         "### What one step of loop delay costs: M_e Jacobi / M_e Gauss-Seidel [deg]\n\n"
         + order_cost_table(summaries)
@@ -290,6 +350,7 @@ def tables_markdown(
     checks: Sequence[Check],
     meta: Mapping[str, Any],
     jacobi_checks: Sequence[Check] = (),
+    ranges: Mapping | None = None,
 ) -> str:
     """``results/tables.md``: the paper's Tables 3 and 4 with ours beside, both orders, and the
     check lists."""
@@ -301,7 +362,8 @@ def tables_markdown(
         "its text; the rest of its Tables 3-4 is not in our copy (n/a). ratio = ours / paper.\n"
         "Metrics: eqs. (62)-(64) of |e1| = |theta - x1d| over every 1 ms sample.\n\n"
     )
-    return head + tables_body(summaries, checks, jacobi_checks, float(meta.get("stop", 20.0)))
+    stop = float(meta.get("stop", 20.0))
+    return head + tables_body(summaries, checks, jacobi_checks, stop, ranges)
 
 
 FIT_SPREAD = 0.02  # a known figure discriminates when the two variants differ by more
@@ -539,8 +601,10 @@ def write_docs(
     jacobi_checks: Sequence[Check],
     meta: Mapping[str, Any],
     sampling: Mapping[str, Any] | None,
+    spread: Any = None,
 ) -> list[Path]:
-    """Copy the figures into ``docs/figures/`` and write ``docs/results.md`` (ehss.report_docs)."""
+    """Copy the figures into ``docs/figures/`` and write ``docs/results.md`` (ehss.report_docs;
+    ``spread``: the ehss.sweep_spread.SpreadUse of the run)."""
     from ehss.report_docs import results_markdown
 
     written = []
@@ -551,7 +615,7 @@ def write_docs(
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(png, target)
         written.append(target)
-    text = results_markdown(summaries, checks, jacobi_checks, meta, sampling)
+    text = results_markdown(summaries, checks, jacobi_checks, meta, sampling, spread)
     written.append(write_text(text, Path(docs) / "results.md"))
     return written
 

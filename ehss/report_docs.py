@@ -36,6 +36,8 @@ from ehss.report import (
     tables_body,
     u_max,
 )
+from ehss.sweep_spread import SpreadUse, range_text
+from ehss.sweep_spread import markdown as spread_markdown
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 # a section that states a measured cost: "measured", a figure in deg or V, or an M_e
@@ -302,13 +304,21 @@ def results_markdown(
     jacobi_checks: Sequence[Check],
     meta: Mapping[str, Any],
     sampling: Mapping[str, Any] | None,
+    spread: SpreadUse | None = None,
 ) -> str:
-    """The text of docs/results.md."""
+    """The text of docs/results.md; ``spread``: the numerical-noise ensemble's ranges
+    (ehss.sweep_spread), if any."""
     stop = float(meta.get("stop", 20.0))
     met = sum(c.met for c in checks)
+    spread = spread or SpreadUse(None, "no ensemble given", {})
+    ranges = spread.ranges
     arc_text = ", ".join(
-        f"{s} c_f={PLANTS[p]:g}: {fmt(_get(summaries, p, 'gs', s, 'arc', 'max_deg'))} deg "
-        f"(bound {b})"
+        f"{s} c_f={PLANTS[p]:g}: "
+        + range_text(
+            _get(summaries, p, "gs", s, "arc", "max_deg"),
+            ranges.get((p, "gs"), {}).get(s, {}).get("arc", {}).get("max_deg"),
+        )
+        + f" deg (bound {b})"
         for (p, s), b in ARC_BOUNDS.items()
     )
     sampling_text = (
@@ -365,10 +375,13 @@ below, with the numbers). ARC M_e: {arc_text}.
 The paper column holds the figures section 5.2 prints in its text; the rest of Tables 3-4 is not
 in our copy (n/a). ratio = ours / paper.
 
-{tables_body(summaries, checks, jacobi_checks, stop)}
+{tables_body(summaries, checks, jacobi_checks, stop, ranges)}
 ## Acceptance check list, with the evidence where a criterion is not met
 
 {_checks_section(checks, sampling)}
+## Sensitivity to numerical noise
+
+{spread_markdown(spread.doc, spread.why_not)}
 ## The RBF-SMC against the PID (Gauss-Seidel, 1 kHz)
 
 {_rbf_smc_section(summaries)}

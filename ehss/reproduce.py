@@ -23,6 +23,7 @@ ours: everything is regenerated from the runs.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -317,16 +318,25 @@ def reproduce(
     sampling_stop: float = STOP,
     docs: Path | None = None,
     quiet: bool = False,
+    spread: Path | None = None,
 ) -> dict[str, Any]:
     """Run the reproduction (and with ``sampling`` the sampling study) and write every file
     listed in the module docstring; returns ``{"checks": [...], "tables": str, "files": [...],
     "wall_time_s": float}``. It never fails because a figure of the paper is not met: the
-    check list says so."""
-    from ehss import report
+    check list says so. ``spread``: the folder of a numerical-noise sweep
+    (ssp/sweeps/sensitivity.toml), kept as ``out/spread.json``; without it, the
+    ``spread.json`` an earlier reproduction kept in ``out``. Its ranges apply when it ran the
+    same packages over the same horizon (ehss.sweep_spread)."""
+    from ehss import report, sweep_spread
 
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     check_arguments(fmus, jobs, stop, sampling_stop)
     out = Path(out)
+    spread_doc = (
+        sweep_spread.spread_doc(Path(spread))
+        if spread is not None
+        else sweep_spread.read_doc(out / sweep_spread.SPREAD_FILE)
+    )
     tasks = main_tasks(stop) + (sampling_tasks(sampling_stop) if sampling else [])
 
     def note(outcome: Outcome, done: int, total: int) -> None:
@@ -367,13 +377,17 @@ def reproduce(
         "sampling_stop": sampling_stop if sampling else None,
         "commit": _commit(),
         "date": time.strftime("%Y-%m-%d %H:%M:%S %z"),
+        "packages": packages(fmus),
     }
     files.append(
         write_json({"meta": meta, "runs": [run_record(o) for o in mains]}, out / "runs.json")
     )
-    checks = report.check_list(summaries, mains, "gs")
-    jacobi_checks = report.check_list(summaries, mains, "jacobi")
-    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks)
+    if spread is not None:
+        files.append(write_json(spread_doc, out / sweep_spread.SPREAD_FILE))
+    spread_use = sweep_spread.use(spread_doc, meta, summaries)
+    checks = report.check_list(summaries, mains, "gs", spread_use.ranges)
+    jacobi_checks = report.check_list(summaries, mains, "jacobi", spread_use.ranges)
+    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks, spread_use.ranges)
     files.append(write_text(tables, out / "tables.md"))
     figures = report.write_figures(outcomes, out / "figures", stop)
     files += figures
@@ -387,7 +401,7 @@ def reproduce(
         if sampling_doc is None and (out / "sampling.json").is_file():
             sampling_doc = json.loads((out / "sampling.json").read_text(encoding="utf-8"))
         files += report.write_docs(
-            Path(docs), out, summaries, checks, jacobi_checks, meta, sampling_doc
+            Path(docs), out, summaries, checks, jacobi_checks, meta, sampling_doc, spread_use
         )
     return {
         "checks": checks,
@@ -395,6 +409,16 @@ def reproduce(
         "tables": tables,
         "files": files,
         "wall_time_s": wall,
+    }
+
+
+def packages(fmus: Path) -> dict[str, str]:
+    """The sha256 of each package the reproduction runs, by name (``<controller>_<scenario>``,
+    as a sweep's ``spec.json`` records them)."""
+    return {
+        f"{c}_{s}": hashlib.sha256((Path(fmus) / f"{c}_{s}.ssp").read_bytes()).hexdigest()
+        for c in CONTROLLERS
+        for s in SCENARIOS
     }
 
 
@@ -414,11 +438,11 @@ def _outcome(record: Mapping[str, Any]) -> Outcome:
     )
 
 
-def regenerate(out: Path, docs: Path | None = None) -> dict[str, Any]:
+def regenerate(out: Path, docs: Path | None = None, spread: Path | None = None) -> dict[str, Any]:
     """Rewrite ``tables.md``, ``sampling.md`` and (with ``docs``) the report from the JSON files
     a reproduction left in ``out``, without running anything; the figures are the ones in
-    ``out/figures``. Returns what ``reproduce`` returns."""
-    from ehss import report
+    ``out/figures``; ``spread`` as in ``reproduce``. Returns what ``reproduce`` returns."""
+    from ehss import report, sweep_spread
 
     out = Path(out)
     try:
@@ -431,17 +455,22 @@ def regenerate(out: Path, docs: Path | None = None) -> dict[str, Any]:
         raise ReproduceError(f"{out}: no complete reproduction to report on ({err})") from None
     meta = doc["meta"]
     mains = [_outcome(r) for r in doc["runs"]]
-    checks = report.check_list(summaries, mains, "gs")
-    jacobi_checks = report.check_list(summaries, mains, "jacobi")
-    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks)
-    files = [write_text(tables, out / "tables.md")]
+    files = []
+    if spread is not None:
+        files.append(write_json(sweep_spread.spread_doc(Path(spread)), out / "spread.json"))
+    spread_doc = sweep_spread.read_doc(out / sweep_spread.SPREAD_FILE)
+    spread_use = sweep_spread.use(spread_doc, meta, summaries)
+    checks = report.check_list(summaries, mains, "gs", spread_use.ranges)
+    jacobi_checks = report.check_list(summaries, mains, "jacobi", spread_use.ranges)
+    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks, spread_use.ranges)
+    files.append(write_text(tables, out / "tables.md"))
     sampling_doc = None
     if (out / "sampling.json").is_file():
         sampling_doc = json.loads((out / "sampling.json").read_text(encoding="utf-8"))
         files.append(write_text(report.sampling_markdown(sampling_doc), out / "sampling.md"))
     if docs is not None:
         files += report.write_docs(
-            Path(docs), out, summaries, checks, jacobi_checks, meta, sampling_doc
+            Path(docs), out, summaries, checks, jacobi_checks, meta, sampling_doc, spread_use
         )
     return {
         "checks": checks,
