@@ -3,9 +3,13 @@ fmpy (median and p99 of a 10 s run with u = 2 sin(2 pi t) V, disturbances on), a
 |theta| error of the default tolerance against rel_tol = 1e-12 over 2 s. With --stiffness: the
 integrator's trial steps per 1 ms step (mean and worst of 300 steps, 20 beyond the limit,
 u = 5 sin(2 pi t) V) for parameter sets towards the stiffness limit of plant_fmu/stiffness.py,
-and their largest rate.
+and their largest rate. With --tolerances: the doStep cost at rel_tol 1e-6 ... 1e-12 in the
+ARC's slow loop on the true-friction plant (its command u, recorded once from
+fmus/arc_slow.ssp in Gauss-Seidel order, replayed into a fresh plant FMU per run): the median
+doStep of a run, best of 5 runs in alternated order, and its ratio to rel_tol 1e-6.
 
     .venv/bin/python scripts/plant_cost.py [--fmu fmus/EhssPlant.fmu] [--stiffness]
+    .venv/bin/python scripts/plant_cost.py --tolerances [--stop 20]
 """
 
 from __future__ import annotations
@@ -105,11 +109,54 @@ def stiffness_table() -> None:
         print(f"| {label} | {rate:.3g} | {trial_steps(steps, **params)} |")
 
 
+TOLERANCES = tuple(10.0**-k for k in range(6, 13))
+ROUNDS = 5
+
+
+def replayed_step_median(path: str, u: np.ndarray, plant: dict[str, float]) -> float:
+    """Median doStep [us] of a fresh plant FMU driven by the command ``u`` (one per 1 ms)."""
+    times = []
+    with instance(path) as fmu:
+        fmu.initialize(**plant)
+        vr_u = [fmu.vr["u"]]
+        for k in range(len(u) - 1):
+            fmu.fmu.setReal(vr_u, [float(u[k])])
+            start = time.perf_counter()
+            fmu.fmu.doStep(k * H, H)
+            times.append(time.perf_counter() - start)
+    return float(np.median(times)) * 1e6
+
+
+def tolerance_table(path: str, stop: float) -> None:
+    from pathlib import Path
+
+    from ehss.master import simulate_ssp
+    from ehss.packages import load_table
+
+    run = simulate_ssp(Path("fmus/arc_slow.ssp"), stop=stop, record=["ctrl.u"], quiet=True)
+    plant = {k: float(v) for k, v in load_table()["scenarios"]["slow"]["plant"].items()}
+    best = dict.fromkeys(TOLERANCES, math.inf)
+    for r in range(ROUNDS):
+        for tol in TOLERANCES if r % 2 == 0 else TOLERANCES[::-1]:
+            us = replayed_step_median(path, run["ctrl.u"], {**plant, "rel_tol": tol})
+            best[tol] = min(best[tol], us)
+    print(f"ARC slow loop's command, c_f = 0, 0-{stop:g} s; best of {ROUNDS} run medians")
+    print("| rel_tol | doStep median [us] | / rel_tol 1e-6 |")
+    print("| ---: | ---: | ---: |")
+    for tol in TOLERANCES:
+        print(f"| {tol:g} | {best[tol]:.1f} | {best[tol] / best[TOLERANCES[0]]:.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fmu", default="fmus/EhssPlant.fmu")
     parser.add_argument("--stiffness", action="store_true", help="trial steps near the limit")
+    parser.add_argument("--tolerances", action="store_true", help="doStep cost per rel_tol")
+    parser.add_argument("--stop", type=float, default=20.0, help="--tolerances horizon [s]")
     args = parser.parse_args()
+    if args.tolerances:
+        tolerance_table(args.fmu, args.stop)
+        return
     if args.stiffness:
         stiffness_table()
         return

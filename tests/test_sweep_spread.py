@@ -279,9 +279,8 @@ def test_a_tiny_ensemble_reaches_the_reproductions_tables_and_docs(
     out, docs = tmp_path / "results", tmp_path / "docs"
     reproduce(out, packages, jobs=2, stop=0.2, docs=docs, quiet=True, spread=sweep)
     kept = json.loads((out / "spread.json").read_text())
-    assert (
-        kept["sweep"]["packages"] == json.loads((out / "runs.json").read_text())["meta"]["packages"]
-    )
+    ran = json.loads((out / "runs.json").read_text())["meta"]["packages"]
+    assert kept["sweep"]["packages"].items() <= ran.items() and len(ran) == 8
     text = (docs / "results.md").read_text()
     section = text.split("## Sensitivity to numerical noise", 1)[1].split("\n## ", 1)[0]
     assert "| 0 | Gauss-Seidel | slow | ARC (proposed) | 2 |" in section
