@@ -41,6 +41,7 @@ METRIC_LABELS = {
     "max_abs_u": "max abs u [V]",
     "chattering_v": "chattering [V]",
 }
+TOLERANCE = "rel_tol"  # the plant integrator's tolerance, for ``convergence``
 CASE = "c_f"  # the plant parameter that tells the reproduction's plants apart (PLANTS)
 PLANT_OF = {c_f: plant for plant, c_f in PLANTS.items()}
 SPREAD_FILE = "spread.json"
@@ -127,6 +128,49 @@ def spreads(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> Spreads:
     return out
 
 
+def convergence(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> list[dict[str, Any]]:
+    """Where the metrics stop moving with the plant's ``rel_tol``: per tolerance of the
+    members (the other member parameters at their defaults), the largest relative distance
+    ``|v / v_tight - 1|`` of any metric of any loop from its value at the tightest tolerance,
+    and which loop and metric it is; empty when the members do not vary ``rel_tol``."""
+    from fmu_support.params import defaults
+    from plant_fmu.parameters import PLANT_PARAMETERS
+
+    if TOLERANCE not in members(spec):
+        return []
+    nominal = defaults(PLANT_PARAMETERS)
+    others = [p for p in members(spec) if p != TOLERANCE]
+    plain = [
+        r for r in rows if all(r[p] == nominal[p] for p in others) and float(r[CASE]) in PLANT_OF
+    ]
+    if not plain:
+        return []
+    tight = min(float(r[TOLERANCE]) for r in plain)
+    key = ("loop", "scenario", "order", CASE)
+    ref = {tuple(r[k] for k in key): r for r in plain if float(r[TOLERANCE]) == tight}
+    out = []
+    for tol in sorted({float(r[TOLERANCE]) for r in plain}, reverse=True):
+        worst, where, runs = 0.0, "-", 0
+        for r in plain:
+            base = ref.get(tuple(r[k] for k in key))
+            if float(r[TOLERANCE]) != tol or base is None:
+                continue
+            runs += 1
+            for metric, column in METRICS.items():
+                a, b = float(r[column]), float(base[column])
+                d = 0.0 if a == b else (abs(a / b - 1.0) if b != 0 else math.inf)
+                d = math.inf if math.isnan(d) else d
+                if d > worst:
+                    plant = PLANT_OF[float(r[CASE])]
+                    worst = d
+                    where = (
+                        f"{PLANTS[plant]:g} {ORDER_LABELS.get(r['order'], r['order'])} "
+                        f"{r['scenario']} {_label(r['loop'])} {METRIC_LABELS[metric].split()[0]}"
+                    )
+        out.append({"rel_tol": tol, "runs": runs, "worst": worst, "where": where})
+    return out
+
+
 def expected_members(spec: SweepSpec) -> int:
     """Members per loop in the full ensemble: the grid's plants that share a ``c_f``."""
     per = {}
@@ -182,6 +226,10 @@ def spread_doc(folder: Path) -> dict[str, Any]:
             "packages": meta["packages"],
         },
         "spreads": records,
+        "convergence": [
+            {k: _finite(v) if isinstance(v, float) else v for k, v in c.items()}
+            for c in convergence(rows, spec)
+        ],
     }
 
 
@@ -236,6 +284,8 @@ def read_doc(path: Path) -> dict[str, Any] | None:
     for rec in doc["spreads"]:
         for k in ("low", "high", "relative"):
             rec[k] = float(rec[k])
+    for rec in doc.setdefault("convergence", []):
+        rec["worst"] = float(rec["worst"])
     return doc
 
 
@@ -367,6 +417,21 @@ def spread_table(doc: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def convergence_table(doc: Mapping[str, Any]) -> str:
+    """Markdown: per rel_tol the largest distance of any figure from the tightest member's."""
+    rows = doc.get("convergence") or []
+    if not rows:
+        return ""
+    tight = min(r["rel_tol"] for r in rows)
+    lines = [
+        f"| rel_tol | runs | largest abs(v / v(rel_tol {tight:g}) - 1) | where |",
+        "|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['rel_tol']:g} | {r['runs']} | {_percent(r['worst'])} | {r['where']} |")
+    return "\n".join(lines)
+
+
 def markdown(doc: Mapping[str, Any] | None, why_not: str | None) -> str:
     """The section of docs/results.md: what the ensemble is, the spread table, and which
     figures spread by more than ``SPREAD_FLAG`` (or why there are no ranges)."""
@@ -389,6 +454,13 @@ def markdown(doc: Mapping[str, Any] | None, why_not: str | None) -> str:
         if sweep["runs"] < sweep["total"]
         else ""
     )
+    loops = {(r["plant"], r["order"], r["scenario"], r["controller"]) for r in doc["spreads"]}
+    every = len(PLANTS) * len(ORDERS) * len(SCENARIOS) * len(CONTROLLERS)
+    if len(loops) < every:
+        partial += (
+            f" It covers {len(loops)} of the reproduction's {every} loops; the others keep "
+            "their single value."
+        )
     used = (
         f"Tables 3-4 and the acceptance list below give the range (min-max, the reproduction's "
         f"own run included) of each figure that spreads by more than {SPREAD_FLAG:.0%} and judge "
@@ -410,5 +482,12 @@ def markdown(doc: Mapping[str, Any] | None, why_not: str | None) -> str:
             "Figures that spread by more than 2 %: " + "; ".join(spread_of) + ".\n"
             if spread_of
             else f"No figure spreads by more than {SPREAD_FLAG:.0%}.\n"
+        )
+        + (
+            "\nWhere the figures stop moving with the plant's rel_tol (theta0 unperturbed): "
+            "per tolerance, the largest relative distance of any figure of any loop from its "
+            "value at the tightest tolerance.\n\n" + convergence_table(doc) + "\n"
+            if doc.get("convergence")
+            else ""
         )
     )

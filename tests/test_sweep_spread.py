@@ -23,6 +23,7 @@ from ehss.sweep_spread import (
     SPREAD_FLAG,
     SpreadError,
     applies,
+    convergence,
     ends,
     markdown,
     range_text,
@@ -139,6 +140,39 @@ def test_the_spread_of_each_metric_over_the_members_of_a_loop() -> None:
     assert arc["chattering_v"]["relative"] == pytest.approx(0.0025)
     assert found[("smooth", "gs", "slow", "arc")]["max_deg"]["relative"] == 0.0
     assert found[("true", "gs", "slow", "pid")]["max_deg"]["bad"] == ["rel_tol 1e-06"]
+
+
+def test_where_the_metrics_stop_moving_with_the_tolerance() -> None:
+    spec = _spec(
+        [
+            {"rel_tol": {"values": [1e-6, 1e-8, 1e-10]}, "c_f": {"values": [0.0]}},
+            {"theta0": {"values": [1e-12]}, "c_f": {"values": [0.0]}},
+        ]
+    )
+    rows = [
+        _row("arc", 0.0, 1e-6, 0.0396, theta0=0.0),
+        _row("arc", 0.0, 1e-8, 0.0400, theta0=0.0, chattering_v=0.00404),
+        _row("arc", 0.0, 1e-10, 0.0400, theta0=0.0),
+        _row("arc", 0.0, 1e-6, 0.09, theta0=1e-12),  # the perturbed member: not a tolerance
+        _row("pid", 0.0, 1e-6, 0.5, theta0=0.0, mu_e_deg=0.01005),
+        _row("pid", 0.0, 1e-8, 0.5, theta0=0.0),
+        _row("pid", 0.0, 1e-10, 0.5, theta0=0.0),
+    ]
+    found = convergence(rows, spec)
+    assert [c["rel_tol"] for c in found] == [1e-6, 1e-8, 1e-10]
+    assert [c["runs"] for c in found] == [2, 2, 2]
+    assert (
+        found[0]["worst"] == pytest.approx(0.01)
+        and found[0]["where"] == "0 Gauss-Seidel slow ARC M_e"
+    )
+    assert found[1]["worst"] == pytest.approx(0.01) and found[1]["where"].endswith("ARC chattering")
+    assert found[2] == {"rel_tol": 1e-10, "runs": 2, "worst": 0.0, "where": "-"}
+    assert (
+        convergence(
+            rows, _spec(TINY[:0] + [{"theta0": {"values": [0.0, 1e-12]}, "c_f": {"values": [0.0]}}])
+        )
+        == []
+    )
 
 
 def test_a_spread_needs_a_grid_over_c_f() -> None:
@@ -283,14 +317,16 @@ def test_a_tiny_ensemble_reaches_the_reproductions_tables_and_docs(
     assert kept["sweep"]["packages"].items() <= ran.items() and len(ran) == 8
     text = (docs / "results.md").read_text()
     section = text.split("## Sensitivity to numerical noise", 1)[1].split("\n## ", 1)[0]
-    assert "| 0 | Gauss-Seidel | slow | ARC (proposed) | 2 |" in section
+    assert "| 0 | Gauss-Seidel | slow | ARC | 2 |" in section
     assert "**not** applied" not in section  # same packages, same horizon
-    # a reproduction over another horizon keeps the spread but does not apply it
     assert main(["reproduce", "--out", str(out), "--report-only", "--docs", str(docs)]) == 0
-    assert main(["reproduce", "--out", str(out), "--fmus", str(packages), "--stop", "0.1",
-                 "--docs", str(docs), "--quiet"]) == 0  # fmt: skip
+    assert (docs / "results.md").read_text() == text  # regenerated from the kept spread.json
+    # a spread kept from another build of the packages is kept but not applied
+    kept["sweep"]["packages"]["arc_slow"] = "0" * 64
+    (out / "spread.json").write_text(json.dumps(kept))
+    assert main(["reproduce", "--out", str(out), "--report-only", "--docs", str(docs)]) == 0
     section = (docs / "results.md").read_text().split("## Sensitivity to numerical noise", 1)[1]
-    assert "**not** applied to Tables 3-4: the ensemble ran 0-0.2 s" in section
+    assert "**not** applied to Tables 3-4: the ensemble ran other builds of arc_slow" in section
     capsys.readouterr()
     assert main(["reproduce", "--out", str(out), "--report-only", "--spread", str(tmp_path)]) == 1
     err = capsys.readouterr().err
