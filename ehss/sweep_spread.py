@@ -130,9 +130,10 @@ def spreads(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> Spreads:
 
 def convergence(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> list[dict[str, Any]]:
     """Where the metrics stop moving with the plant's ``rel_tol``: per tolerance of the
-    members (the other member parameters at their defaults), the largest relative distance
-    ``|v / v_tight - 1|`` of any metric of any loop from its value at the tightest tolerance,
-    and which loop and metric it is; empty when the members do not vary ``rel_tol``."""
+    members (the other member parameters at their defaults) and metric, the largest relative
+    distance ``|v / v_tight - 1|`` of any loop from its value at the tightest tolerance
+    (``worst``) and which loop it is (``where``); empty when the members do not vary
+    ``rel_tol``."""
     from fmu_support.params import defaults
     from plant_fmu.parameters import PLANT_PARAMETERS
 
@@ -150,7 +151,7 @@ def convergence(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> list[dict
     ref = {tuple(r[k] for k in key): r for r in plain if float(r[TOLERANCE]) == tight}
     out = []
     for tol in sorted({float(r[TOLERANCE]) for r in plain}, reverse=True):
-        worst, where, runs = 0.0, "-", 0
+        worst, where, runs = dict.fromkeys(METRICS, 0.0), dict.fromkeys(METRICS, "-"), 0
         for r in plain:
             base = ref.get(tuple(r[k] for k in key))
             if float(r[TOLERANCE]) != tol or base is None:
@@ -160,12 +161,11 @@ def convergence(rows: Sequence[Mapping[str, Any]], spec: SweepSpec) -> list[dict
                 a, b = float(r[column]), float(base[column])
                 d = 0.0 if a == b else (abs(a / b - 1.0) if b != 0 else math.inf)
                 d = math.inf if math.isnan(d) else d
-                if d > worst:
-                    plant = PLANT_OF[float(r[CASE])]
-                    worst = d
-                    where = (
-                        f"{PLANTS[plant]:g} {ORDER_LABELS.get(r['order'], r['order'])} "
-                        f"{r['scenario']} {_label(r['loop'])} {METRIC_LABELS[metric].split()[0]}"
+                if d > worst[metric]:
+                    worst[metric] = d
+                    where[metric] = (
+                        f"{_label(r['loop'])} {r['scenario']} c_f={float(r[CASE]):g} "
+                        f"{ORDER_LABELS.get(r['order'], r['order'])}"
                     )
         out.append({"rel_tol": tol, "runs": runs, "worst": worst, "where": where})
     return out
@@ -227,7 +227,7 @@ def spread_doc(folder: Path) -> dict[str, Any]:
         },
         "spreads": records,
         "convergence": [
-            {k: _finite(v) if isinstance(v, float) else v for k, v in c.items()}
+            {**c, "worst": {m: _finite(v) for m, v in c["worst"].items()}}
             for c in convergence(rows, spec)
         ],
     }
@@ -285,7 +285,7 @@ def read_doc(path: Path) -> dict[str, Any] | None:
         for k in ("low", "high", "relative"):
             rec[k] = float(rec[k])
     for rec in doc.setdefault("convergence", []):
-        rec["worst"] = float(rec["worst"])
+        rec["worst"] = {m: float(v) for m, v in rec["worst"].items()}
     return doc
 
 
@@ -418,17 +418,19 @@ def spread_table(doc: Mapping[str, Any]) -> str:
 
 
 def convergence_table(doc: Mapping[str, Any]) -> str:
-    """Markdown: per rel_tol the largest distance of any figure from the tightest member's."""
+    """Markdown: per rel_tol and metric the largest distance of any loop from the tightest
+    member's value, and which loop."""
     rows = doc.get("convergence") or []
     if not rows:
         return ""
-    tight = min(r["rel_tol"] for r in rows)
-    lines = [
-        f"| rel_tol | runs | largest abs(v / v(rel_tol {tight:g}) - 1) | where |",
-        "|---:|---:|---:|---|",
-    ]
+    head = " | ".join(METRIC_LABELS[m].split()[0] for m in METRICS)
+    lines = [f"| rel_tol | runs | {head} |", "|---:|---:|" + "---|" * len(METRICS)]
     for r in rows:
-        lines.append(f"| {r['rel_tol']:g} | {r['runs']} | {_percent(r['worst'])} | {r['where']} |")
+        cells = [
+            _percent(r["worst"][m]) + ("" if r["where"][m] == "-" else f" ({r['where'][m]})")
+            for m in METRICS
+        ]
+        lines.append(f"| {r['rel_tol']:g} | {r['runs']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -442,6 +444,7 @@ def markdown(doc: Mapping[str, Any] | None, why_not: str | None) -> str:
             f"figure that spreads by more than {SPREAD_FLAG:.0%}.\n"
         )
     sweep = doc["sweep"]
+    tight = f"rel_tol {min((c['rel_tol'] for c in doc.get('convergence') or []), default=0):g}"
     spread_of = [
         f"{PLANTS[r['plant']]:g} {ORDER_LABELS.get(r['order'], r['order'])} {r['scenario']} "
         f"{_label(r['controller'])} {METRIC_LABELS[r['metric']].split()[0]} "
@@ -462,7 +465,7 @@ def markdown(doc: Mapping[str, Any] | None, why_not: str | None) -> str:
             "their single value."
         )
     used = (
-        f"Tables 3-4 and the acceptance list below give the range (min-max, the reproduction's "
+        f"Tables 3-4 and the acceptance list give the range (min-max, the reproduction's "
         f"own run included) of each figure that spreads by more than {SPREAD_FLAG:.0%} and judge "
         "each criterion at the range's worst end."
         if why_not is None
@@ -485,8 +488,10 @@ def markdown(doc: Mapping[str, Any] | None, why_not: str | None) -> str:
         )
         + (
             "\nWhere the figures stop moving with the plant's rel_tol (theta0 unperturbed): "
-            "per tolerance, the largest relative distance of any figure of any loop from its "
-            "value at the tightest tolerance.\n\n" + convergence_table(doc) + "\n"
+            "per tolerance and figure, the largest relative distance abs(v / v_tight - 1) of "
+            f"any loop from its value at the tightest tolerance ({tight}), and which loop.\n\n"
+            + convergence_table(doc)
+            + "\n"
             if doc.get("convergence")
             else ""
         )

@@ -161,16 +161,15 @@ def test_where_the_metrics_stop_moving_with_the_tolerance() -> None:
     found = convergence(rows, spec)
     assert [c["rel_tol"] for c in found] == [1e-6, 1e-8, 1e-10]
     assert [c["runs"] for c in found] == [2, 2, 2]
+    assert found[0]["worst"]["max_deg"] == pytest.approx(0.01)
+    assert found[0]["where"]["max_deg"] == "ARC slow c_f=0 Gauss-Seidel"
+    assert found[0]["worst"]["mean_deg"] == pytest.approx(0.005)
+    assert found[0]["where"]["mean_deg"] == "PID slow c_f=0 Gauss-Seidel"
+    assert found[1]["worst"]["max_deg"] == 0.0 and found[1]["where"]["max_deg"] == "-"
+    assert found[1]["worst"]["chattering_v"] == pytest.approx(0.01)
+    assert found[2]["worst"] == dict.fromkeys(found[2]["worst"], 0.0)
     assert (
-        found[0]["worst"] == pytest.approx(0.01)
-        and found[0]["where"] == "0 Gauss-Seidel slow ARC M_e"
-    )
-    assert found[1]["worst"] == pytest.approx(0.01) and found[1]["where"].endswith("ARC chattering")
-    assert found[2] == {"rel_tol": 1e-10, "runs": 2, "worst": 0.0, "where": "-"}
-    assert (
-        convergence(
-            rows, _spec(TINY[:0] + [{"theta0": {"values": [0.0, 1e-12]}, "c_f": {"values": [0.0]}}])
-        )
+        convergence(rows, _spec([{"theta0": {"values": [0.0, 1e-12]}, "c_f": {"values": [0.0]}}]))
         == []
     )
 
