@@ -42,6 +42,7 @@ METRIC_LABELS = {
     "chattering_v": "chattering [V]",
 }
 TOLERANCE = "rel_tol"  # the plant integrator's tolerance, for ``convergence``
+SHORT = {m: label.rsplit(" [", 1)[0] for m, label in METRIC_LABELS.items()}
 CASE = "c_f"  # the plant parameter that tells the reproduction's plants apart (PLANTS)
 PLANT_OF = {c_f: plant for plant, c_f in PLANTS.items()}
 SPREAD_FILE = "spread.json"
@@ -423,7 +424,7 @@ def convergence_table(doc: Mapping[str, Any]) -> str:
     rows = doc.get("convergence") or []
     if not rows:
         return ""
-    head = " | ".join(METRIC_LABELS[m].split()[0] for m in METRICS)
+    head = " | ".join(SHORT[m] for m in METRICS)
     lines = [f"| rel_tol | runs | {head} |", "|---:|---:|" + "---|" * len(METRICS)]
     for r in rows:
         cells = [
@@ -447,7 +448,7 @@ def markdown(doc: Mapping[str, Any] | None, why_not: str | None) -> str:
     tight = f"rel_tol {min((c['rel_tol'] for c in doc.get('convergence') or []), default=0):g}"
     spread_of = [
         f"{PLANTS[r['plant']]:g} {ORDER_LABELS.get(r['order'], r['order'])} {r['scenario']} "
-        f"{_label(r['controller'])} {METRIC_LABELS[r['metric']].split()[0]} "
+        f"{_label(r['controller'])} {SHORT[r['metric']]} "
         f"({_percent(r['relative'])}: {r['at_low']} low, {r['at_high']} high)"
         for r in doc["spreads"]
         if flagged(r)
