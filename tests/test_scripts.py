@@ -24,6 +24,10 @@ CASES: dict[str, tuple[list[str], str]] = {
         ["--stop", STOP, "--stop-nominal", STOP, "--factors", "1.5", "--jobs", "2"],
         r"ESO-BC holds the gain factors: k_t",
     ),
+    "arc_slow_max_event.py": (
+        ["--ssp", "{fmus}/arc_slow.ssp", "--stop", STOP],
+        r"rel_tol 1e-06 theta0 1e-12: [\d.]+ at [\d.]+",
+    ),
     "arc_study.py": (
         ["--stop", STOP, "--no-printed", "--no-cost"],
         r"slow c_f=0 +[\d.]+ +[\d.]+",
