@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ehss.components import catalogue
+from ehss.studies.figure_text import fmt, range_text
 from ehss.studies.tasks import (
     CONTROLLERS,
     ORDERS,
@@ -68,13 +69,6 @@ def u_max() -> float:
     from plant_fmu.parameters import PLANT_PARAMETERS
 
     return float(defaults(PLANT_PARAMETERS)["u_max"])
-
-
-def fmt(value: float | None, digits: int = 4) -> str:
-    """A figure for a table: 4 significant digits, "n/a" for a missing one."""
-    if value is None or not math.isfinite(value):
-        return "n/a" if value is None else str(value)
-    return f"{value:.{digits}g}"
 
 
 def _ratio(ours: float | None, paper: float | None) -> str:
@@ -147,7 +141,7 @@ def step_checks(
     with a range in ``ranges`` (ehss.sweep_spread: it spreads over the numerical-noise
     ensemble) is judged at the worst end: its high end against a bound, a law's high end
     below the next law's low end for the ordering, the end farther from the paper's figure."""
-    from ehss.sweep_spread import ends
+    from ehss.studies.sweep_spread import ends
 
     low, high = ends(summaries, ranges)
     checks = []
@@ -237,8 +231,6 @@ def index_table(
 ) -> str:
     """Table 3 (slow) or 4 (fast): M_e, mu_e, sigma_e per controller, the paper's known figure,
     ours on both plants and ours / paper; a figure with a range in ``ranges`` as its range."""
-    from ehss.sweep_spread import range_text
-
     head = ["Controller", "Index", "Paper"]
     for p in PLANTS:
         head += [f"ours, c_f = {PLANTS[p]:g}", "ratio"]
@@ -263,8 +255,6 @@ def input_table(
 ) -> str:
     """max |u|, mean |du| and the chattering index per controller on both plants (ranges as in
     ``index_table``)."""
-    from ehss.sweep_spread import range_text
-
     head = ["Controller"]
     for p in PLANTS:
         cf = f"{PLANTS[p]:g}"
@@ -321,7 +311,7 @@ def tables_body(
                 f"Control input, {s}, {ORDER_LABEL[order]}:\n\n{inputs}\n"
             )
     if ranges:
-        from ehss.sweep_spread import SPREAD_FLAG
+        from ehss.studies.sweep_spread import SPREAD_FLAG
 
         out.append(
             f"A figure given as low-high spreads by more than {SPREAD_FLAG:.0%} over the "

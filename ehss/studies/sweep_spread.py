@@ -22,6 +22,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from ehss.studies.figure_text import range_text
 from ehss.studies.sweep_grid_report import ORDER_LABELS, _label
 from ehss.studies.sweep_spec import SweepSpec
 from ehss.studies.tasks import CONTROLLERS, ORDERS, PLANTS, SCENARIOS
@@ -360,19 +361,6 @@ def ends(summaries: Mapping[tuple[str, str], Any], found: Ranges | None) -> tupl
                         low[key][s][c][metric] = lo
                         high[key][s][c][metric] = hi
     return low, high
-
-
-def range_text(value: float | None, found: tuple[float, float] | None, digits: int = 4) -> str:
-    """A figure for a table: its range ``low-high`` when it has one, else the value (4
-    significant digits, ``n/a`` for a missing one)."""
-    from ehss.studies.report import fmt
-
-    if found is None:
-        return fmt(value, digits)
-    lo, hi = (fmt(v, digits) for v in found)
-    if "nan" in (lo, hi):
-        return "n/a (a member without rows)"
-    return lo if lo == hi else f"{lo}-{hi}"
 
 
 def _percent(relative: float) -> str:
