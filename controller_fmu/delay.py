@@ -49,13 +49,23 @@ class ArxPredictor:
     Wittenmark, Adaptive Control, 2nd ed. 1995, sec. 2.2): forgetting factor ``forgetting``, a
     memory of about 1 / (1 - forgetting) steps. The covariance's trace is held at or below its
     initial value so that it cannot grow without bound while the loop is not excited (a load at
-    rest for minutes). Until ``WARM_UP`` samples have been learned the prediction is the current
-    sample. A change of the step size starts the learning again (the model is per step size).
+    rest for minutes). A change of the step size starts the learning again (the model is per
+    step size).
+
+    The model's prediction is used only where the weights are known along the regressor: while
+    phi_k' P phi_k <= ``CONFIDENCE``. In recursive least squares the a-priori error of a
+    prediction has the variance sigma^2 (1 + phi' P phi) (Astrom & Wittenmark, sec. 2.2), so
+    phi' P phi > 1 is a prediction whose uncertainty from the weights exceeds the one-step noise:
+    at the start (P = P0 I), and where the loop enters a regime it has not shown yet, as the
+    first break-away from stiction after samples at rest. There theta is extrapolated at its last
+    increment and p_L held (``fallback``). A fixed warm-up of 20 samples in its place switched to
+    weights learned at rest just as the load broke away, and their theta errors (3e-4 rad, ten
+    times the rms) made the ARC's largest Jacobi error (docs/hosts.md).
     """
 
     N_REGRESSORS = 7
-    WARM_UP = 20  # about three times the number of weights
     P0 = 1e4  # initial covariance (times the identity): no prior knowledge of the weights
+    CONFIDENCE = 1.0  # phi' P phi above it: the weights are not known along phi
 
     def __init__(self, forgetting: float) -> None:
         self.forgetting = float(forgetting)
@@ -100,10 +110,16 @@ class ArxPredictor:
         )
         self.dtheta = dtheta
         self.previous = (theta, p_L)
-        if self.learned < self.WARM_UP:
-            return theta, p_L
-        d_theta, d_p = self.phi @ self.weights
+        phi = self.phi
+        if phi @ self.covariance @ phi > self.CONFIDENCE:
+            return self.fallback(theta, p_L)
+        d_theta, d_p = phi @ self.weights
         return theta + d_theta * _THETA_STEP, p_L + d_p * _PRESSURE
+
+    def fallback(self, theta: float, p_L: float) -> tuple[float, float]:
+        """The prediction where the model is not known along the regressor: theta at its last
+        increment (a load at rest stays at rest), p_L held."""
+        return theta + self.dtheta, p_L
 
     def _learn(self, phi: np.ndarray, d_theta: float, d_p: float) -> None:
         """One recursive least-squares update with forgetting (both outputs share phi)."""

@@ -233,7 +233,7 @@ def test_the_learned_predictor_stays_bounded_without_excitation_and_restarts_on_
     from controller_fmu.delay import ArxPredictor
 
     arx = ArxPredictor(0.998)
-    for _ in range(3 * ArxPredictor.WARM_UP):
+    for _ in range(60):
         arx.predict(0.1, 1e5, 1.0, 1.0, 1e-3)
     for _ in range(200_000):  # a load at rest: forgetting alone would grow P by 0.998^-200000
         arx._learn(arx.phi, 0.0, 0.0)
