@@ -55,17 +55,19 @@ class ArxPredictor:
     The model's prediction is used only where the weights are known along the regressor: while
     phi_k' P phi_k <= ``CONFIDENCE``. In recursive least squares the a-priori error of a
     prediction has the variance sigma^2 (1 + phi' P phi) (Astrom & Wittenmark, sec. 2.2), so
-    phi' P phi > 1 is a prediction whose uncertainty from the weights exceeds the one-step noise:
-    at the start (P = P0 I), and where the loop enters a regime it has not shown yet, as the
-    first break-away from stiction after samples at rest. There theta is extrapolated at its last
-    increment and p_L held (``fallback``). A fixed warm-up of 20 samples in its place switched to
-    weights learned at rest just as the load broke away, and their theta errors (3e-4 rad, ten
-    times the rms) made the ARC's largest Jacobi error (docs/hosts.md).
+    phi' P phi is the weights' share of it in units of the one-step noise. It is large at the
+    start (P = P0 I) and where the loop enters a regime it has not shown yet, as the first
+    break-away from stiction after samples at rest; there theta is extrapolated at its last
+    increment and p_L held (``fallback``). In steady tracking it is about 5e-3. A fixed warm-up
+    of 20 samples in its place switched to weights learned at rest just as the load broke away:
+    their theta errors (3e-4 rad, 40 times the rms) made the ARC's largest Jacobi error. The
+    threshold 10 is the middle of the measured range that holds the ARC's Jacobi criterion
+    (1-10; docs/hosts.md, "The ARC in a Jacobi host: the start").
     """
 
     N_REGRESSORS = 7
     P0 = 1e4  # initial covariance (times the identity): no prior knowledge of the weights
-    CONFIDENCE = 1.0  # phi' P phi above it: the weights are not known along phi
+    CONFIDENCE = 10.0  # phi' P phi above it: the weights are not known along phi
 
     def __init__(self, forgetting: float) -> None:
         self.forgetting = float(forgetting)
