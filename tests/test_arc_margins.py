@@ -67,11 +67,10 @@ def test_twice_the_bulk_modulus_does_not_make_the_default_chatter() -> None:
     assert old["chattering_v"] > CHATTER_LIMIT_V
 
 
-# Jacobi / Gauss-Seidel M_e reached with the learned predictor: the criterion's 1.5 on the
-# smoothed plant; on the true-friction plant the learned predictor misses the break-aways from
-# stiction and the ratio is 1.66 over 0-3 s and 0-10 s (docs/deviations.md, "The ARC's stability
-# margins")
-DELAY_RATIO_REACHED = {100.0: 1.5, 0.0: 1.8}
+# Jacobi / Gauss-Seidel M_e reached with the learned predictor: the criterion's 1.5 on both
+# plants (measured over 0-3 s: 1.10 on c_f = 0, 0.96 on c_f = 100; 1.66 on c_f = 0 with a fixed
+# warm-up of the predictor: docs/deviations.md, "The ARC in Jacobi hosts")
+DELAY_RATIO_REACHED = {100.0: 1.5, 0.0: 1.5}
 
 
 @pytest.mark.parametrize("c_f", [0.0, 100.0])

@@ -164,11 +164,11 @@ def test_every_package_connects_the_readback(packages: Path) -> None:
 
 # Jacobi / Gauss-Seidel with the defaults over these 2 s, slow trajectory, c_f = 0: bounds on the
 # ratios of M_e and of the chattering index (measured: PID 1.00 and 1.6, ESO-BC 1.03 and 1.4,
-# RBF-SMC 0.995 and 1.07, ARC 2.04 with the margins defaults (1.72 and 3.1 with those of commit
-# ae21079); 10 s on both plants in docs/hosts.md). Without the
-# readback the ARC's Jacobi loop is 97 times its Gauss-Seidel M_e and the RBF-SMC chatters 38
-# times more.
-BOUNDS = {"pid": (1.05, 2.0), "eso_bc": (1.1, 2.0), "rbf_smc": (1.05, 1.5), "arc": (2.2, 4.0)}
+# RBF-SMC 0.995 and 1.07, ARC 1.05; 10 s on both plants in docs/hosts.md). The ARC's is its
+# criterion, 1.5 (2.04 with a fixed warm-up of the learned predictor in place of its confidence
+# test: the start). Without the readback the ARC's Jacobi loop is 97 times its Gauss-Seidel M_e
+# and the RBF-SMC chatters 38 times more.
+BOUNDS = {"pid": (1.05, 2.0), "eso_bc": (1.1, 2.0), "rbf_smc": (1.05, 1.5), "arc": (1.5, 4.0)}
 
 
 @pytest.mark.parametrize("controller", sorted(BOUNDS))
@@ -180,3 +180,39 @@ def test_with_no_setting_every_loop_keeps_its_gauss_seidel_figures_in_jacobi_ord
     m_e, chattering = BOUNDS[controller]
     assert jacobi["max_deg"] < m_e * gs["max_deg"]
     assert jacobi["chattering_v"] < chattering * gs["chattering_v"]
+
+
+def test_the_arc_meets_its_delay_criterion_from_the_start_on_the_smoothed_plant(
+    packages: Path,
+) -> None:
+    """The fast trajectory, c_f = 100, over its start, where its Jacobi maximum fell (0.089 deg
+    at t = 0.025 s, 2.2 times Gauss-Seidel's, with a fixed warm-up of the learned predictor):
+    within the criterion's 1.5 times, at no more than 0.02 V (docs/hosts.md)."""
+    runs = {}
+    for order in ("gs", "jacobi"):
+        result = simulate_ssp(
+            packages / "arc_fast.ssp",
+            order=order,
+            stop=0.5,
+            overrides={"plant": {"c_f": 100.0}},
+            quiet=True,
+        )
+        assert result.complete
+        runs[order] = loop_metrics(result)
+    gs, jacobi = runs["gs"], runs["jacobi"]
+    assert gs is not None and jacobi is not None
+    assert jacobi["max_deg"] < 1.5 * gs["max_deg"]
+    assert jacobi["chattering_v"] < 0.02
+
+
+def test_the_readback_study_runs_on_a_tiny_horizon(capsys: pytest.CaptureFixture[str]) -> None:
+    """scripts/readback_study.py end to end on 0.05 s, with the variants it measures."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import readback_study
+
+    readback_study.main(["pid", "--stop", "0.05", "--warm-up", "20", "--presume"])
+    readback_study.main(["eso_bc", "--stop", "0.05", "--confidence", "1"])
+    out = capsys.readouterr().out
+    assert out.count("delay 0, 1") == 8  # four cases each, the delay found in both orders
