@@ -3,7 +3,8 @@
 The plant runs in closed loop with a noise-free ARC core (A); a second core (B) reads the same
 samples plus the seeded theta and p_L noise of the plant model, and its command is not applied.
 For each additive term of u = (numerator of (43) + switching term) / g2_hat, the script prints
-the chattering index mean |second difference| [V] of B's term minus A's (after 0.5 s), so the
+the chattering index mean |second difference| [V] of B's term minus A's (after 0.5 s, or over
+the second half of a shorter horizon), so the
 noise each term carries into u without the loop's own response to it:
 
 - x3: -(lambda + k) x3 / g2_hat, the measured x3 = D_m p_L / J (11);
@@ -74,7 +75,7 @@ def noise_paths(
         for name in TERMS:
             rows[name].append(b[name] - a[name])
         plant.step(t, h, u)
-    first = round(SETTLE_S / H)
+    first = min(round(SETTLE_S / H), len(rows["u"]) // 2)  # a short horizon keeps its end half
     return {name: float(np.mean(np.abs(np.diff(v[first:], 2)))) for name, v in rows.items()}
 
 

@@ -21,6 +21,7 @@ from plant_fmu.model import EhssPlant
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 import arc_adaptation  # noqa: E402
 import arc_margins  # noqa: E402
+import arc_noise_paths  # noqa: E402
 from arc_margins import effective_reaching_gain, sampled_gain_range  # noqa: E402
 
 PREVIOUS = {"lam": 1000.0, "phi": 4.0} | {
@@ -96,6 +97,24 @@ def test_theta_and_pressure_noise_stay_within_the_noise_limits() -> None:
     assert run(PREVIOUS, noise, c_f=100.0)["chattering_v"] > 0.03
 
 
+def test_the_fast_trajectory_carries_more_noise_into_u_until_l_theta_bounds_its_residual() -> None:
+    """Open loop (scripts/arc_noise_paths.py; docs/deviations.md, "The ARC under sensor noise"):
+    at the default L_theta = 4e7 the fast trajectory's command carries about 1.6 times the slow
+    one's theta and p_L noise (its d1 residual outruns L, and (27) leaves its exact regime); at
+    L_theta = 8e7 with 20 sub-steps both carry the same."""
+    noise = (1e-6, 1e4)
+    higher = {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, 8e7))}
+    higher["diff_substeps"] = 20
+    ratio = {}
+    for name, gains in (("default", {}), ("higher", higher)):
+        u = {
+            s: arc_noise_paths.noise_paths(s, 0.0, gains, 1.0, noise)["u"] for s in ("slow", "fast")
+        }
+        ratio[name] = u["fast"] / u["slow"]
+    assert ratio["default"] > 1.3  # measured 1.59
+    assert ratio["higher"] < 1.2  # measured 1.08
+
+
 def test_the_study_scripts_run_on_a_tiny_horizon(capsys, tmp_path: Path) -> None:
     """scripts/arc_margins.py and scripts/arc_adaptation.py end to end on 0.05 s."""
     arc_margins.main(["--only", "analysis", "nominal", "--stop-nominal", "0.05", "--jobs", "1"])
@@ -104,3 +123,5 @@ def test_the_study_scripts_run_on_a_tiny_horizon(capsys, tmp_path: Path) -> None
     out = capsys.readouterr().out
     assert "stable plant-gain factors" in out and "slow c_f=100" in out
     assert "k_t x2, gamma_g2 0.1 (default)" in out and png.stat().st_size > 0
+    arc_noise_paths.main(["--stop", "0.05"])
+    assert "d1_rate" in capsys.readouterr().out
