@@ -138,10 +138,6 @@ class ArcControllerSlave(ControllerSlave):
     )
     CORE = ArcController
     PARAMETERS = ARC_PARAMETERS
-    # its own model: with (27) at L_theta = 1e8 it keeps the Gauss-Seidel figures in Jacobi order
-    # (1.05-1.20 times), the learned one-step model 1.56-2.07 times (docs/deviations.md, "The ARC
-    # under sensor noise")
-    DELAY_PREDICTOR = 2
     DIAGNOSTICS = (THETA_REF, E1, OMEGA_EST, SIGMA, D1_HAT, D2_HAT, *WEIGHT_NORMS)
 
 
