@@ -62,66 +62,88 @@ class DormandPrince:
         self.abs_tol = abs_tol
 
     def trial(
-        self, sys: SwitchedSystem, t: float, y: State, h: float, u: float, mode: int
-    ) -> tuple[State, float]:
-        """One DOPRI5 step of length h from (t, y): the fifth-order result and its error norm."""
+        self,
+        sys: SwitchedSystem,
+        t: float,
+        y: State,
+        h: float,
+        u: float,
+        mode: int,
+        k1: State | None = None,
+    ) -> tuple[State, float, State, State]:
+        """One DOPRI5 step of length h from (t, y): the fifth-order result, its error norm, the
+        first stage and the last (the derivative at the result).
+
+        ``k1``, the derivative at (t, y) when the caller has it (the same start after a
+        rejection, or the last stage of the step before: first same as last), saves one
+        evaluation. Every stage is kept in local floats: the same arithmetic, in the same order,
+        as the tableau written with tuples."""
         f = sys.derivative
         y0, y1, y2 = y
-        k1 = f(t, y0, y1, y2, u, mode)
-        k2 = f(
-            t + C2 * h,
-            y0 + h * A21 * k1[0],
-            y1 + h * A21 * k1[1],
-            y2 + h * A21 * k1[2],
-            u,
-            mode,
-        )
-        k3 = f(
+        if k1 is None:
+            k1 = f(t, y0, y1, y2, u, mode)
+        a0, a1, a2 = k1
+        ha = h * A21
+        b0, b1, b2 = f(t + C2 * h, y0 + ha * a0, y1 + ha * a1, y2 + ha * a2, u, mode)
+        c0, c1, c2 = f(
             t + C3 * h,
-            y0 + h * (A31 * k1[0] + A32 * k2[0]),
-            y1 + h * (A31 * k1[1] + A32 * k2[1]),
-            y2 + h * (A31 * k1[2] + A32 * k2[2]),
+            y0 + h * (A31 * a0 + A32 * b0),
+            y1 + h * (A31 * a1 + A32 * b1),
+            y2 + h * (A31 * a2 + A32 * b2),
             u,
             mode,
         )
-        k4 = f(
+        d0, d1, d2 = f(
             t + C4 * h,
-            y0 + h * (A41 * k1[0] + A42 * k2[0] + A43 * k3[0]),
-            y1 + h * (A41 * k1[1] + A42 * k2[1] + A43 * k3[1]),
-            y2 + h * (A41 * k1[2] + A42 * k2[2] + A43 * k3[2]),
+            y0 + h * (A41 * a0 + A42 * b0 + A43 * c0),
+            y1 + h * (A41 * a1 + A42 * b1 + A43 * c1),
+            y2 + h * (A41 * a2 + A42 * b2 + A43 * c2),
             u,
             mode,
         )
-        k5 = f(
+        e0, e1, e2 = f(
             t + C5 * h,
-            y0 + h * (A51 * k1[0] + A52 * k2[0] + A53 * k3[0] + A54 * k4[0]),
-            y1 + h * (A51 * k1[1] + A52 * k2[1] + A53 * k3[1] + A54 * k4[1]),
-            y2 + h * (A51 * k1[2] + A52 * k2[2] + A53 * k3[2] + A54 * k4[2]),
+            y0 + h * (A51 * a0 + A52 * b0 + A53 * c0 + A54 * d0),
+            y1 + h * (A51 * a1 + A52 * b1 + A53 * c1 + A54 * d1),
+            y2 + h * (A51 * a2 + A52 * b2 + A53 * c2 + A54 * d2),
             u,
             mode,
         )
-        k6 = f(
-            t + h,
-            y0 + h * (A61 * k1[0] + A62 * k2[0] + A63 * k3[0] + A64 * k4[0] + A65 * k5[0]),
-            y1 + h * (A61 * k1[1] + A62 * k2[1] + A63 * k3[1] + A64 * k4[1] + A65 * k5[1]),
-            y2 + h * (A61 * k1[2] + A62 * k2[2] + A63 * k3[2] + A64 * k4[2] + A65 * k5[2]),
+        t1 = t + h
+        g0, g1, g2 = f(
+            t1,
+            y0 + h * (A61 * a0 + A62 * b0 + A63 * c0 + A64 * d0 + A65 * e0),
+            y1 + h * (A61 * a1 + A62 * b1 + A63 * c1 + A64 * d1 + A65 * e1),
+            y2 + h * (A61 * a2 + A62 * b2 + A63 * c2 + A64 * d2 + A65 * e2),
             u,
             mode,
         )
-        n0 = y0 + h * (B1 * k1[0] + B3 * k3[0] + B4 * k4[0] + B5 * k5[0] + B6 * k6[0])
-        n1 = y1 + h * (B1 * k1[1] + B3 * k3[1] + B4 * k4[1] + B5 * k5[1] + B6 * k6[1])
-        n2 = y2 + h * (B1 * k1[2] + B3 * k3[2] + B4 * k4[2] + B5 * k5[2] + B6 * k6[2])
-        k7 = f(t + h, n0, n1, n2, u, mode)
+        n0 = y0 + h * (B1 * a0 + B3 * c0 + B4 * d0 + B5 * e0 + B6 * g0)
+        n1 = y1 + h * (B1 * a1 + B3 * c1 + B4 * d1 + B5 * e1 + B6 * g1)
+        n2 = y2 + h * (B1 * a2 + B3 * c2 + B4 * d2 + B5 * e2 + B6 * g2)
+        k7 = f(t1, n0, n1, n2, u, mode)
+        l0, l1, l2 = k7
         rtol = self.rel_tol
-        a0, a1, a2 = self.abs_tol
+        s0, s1, s2 = self.abs_tol
+        # the error norm: max over the three states of |e_i| / (atol_i + rtol max(|y_i|, |n_i|)),
+        # a NaN ratio taken as the error (a rejection)
         err = 0.0
-        for i, (yi, ni, ai) in enumerate(((y0, n0, a0), (y1, n1, a1), (y2, n2, a2))):
-            e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
-            scale = ai + rtol * max(abs(yi), abs(ni))
-            ratio = abs(e) / scale
-            if ratio > err or ratio != ratio:  # a NaN error fails the test (a rejection)
-                err = ratio
-        return (n0, n1, n2), err
+        e = h * (E1 * a0 + E3 * c0 + E4 * d0 + E5 * e0 + E6 * g0 + E7 * l0)
+        m, mn = abs(y0), abs(n0)
+        ratio = abs(e) / (s0 + rtol * (mn if mn > m else m))
+        if ratio > err or ratio != ratio:
+            err = ratio
+        e = h * (E1 * a1 + E3 * c1 + E4 * d1 + E5 * e1 + E6 * g1 + E7 * l1)
+        m, mn = abs(y1), abs(n1)
+        ratio = abs(e) / (s1 + rtol * (mn if mn > m else m))
+        if ratio > err or ratio != ratio:
+            err = ratio
+        e = h * (E1 * a2 + E3 * c2 + E4 * d2 + E5 * e2 + E6 * g2 + E7 * l2)
+        m, mn = abs(y2), abs(n2)
+        ratio = abs(e) / (s2 + rtol * (mn if mn > m else m))
+        if ratio > err or ratio != ratio:
+            err = ratio
+        return (n0, n1, n2), err, k1, k7
 
     def integrate(
         self,
@@ -143,6 +165,7 @@ class DormandPrince:
         h_next = h
         budget = TRIALS_BASE + round(TRIALS_PER_SECOND * (t1 - t0))
         trials_left = budget
+        k_start = None  # the derivative at (t, y) when known: after a rejection, or FSAL
         while t1 - t > ROOT_TIME_TOL:
             h = min(h_next, t1 - t)
             trials_left -= 1
@@ -153,8 +176,8 @@ class DormandPrince:
                     f"call (the last {h!r} s long): the model is too stiff for its explicit "
                     "integrator"
                 )
-            y_new, err = self.trial(sys, t, y, h, u, mode)
-            if err > 1.0 or err != err:  # reject (also on NaN), shrink
+            y_new, err, k_start, k_end = self.trial(sys, t, y, h, u, mode, k_start)
+            if err > 1.0 or err != err:  # reject (also on NaN), shrink; the same start next
                 factor = 0.2 if err != err else max(0.2, 0.9 * err**-0.2)
                 h_next = h * factor
                 if h_next < MIN_STEP:
@@ -172,24 +195,28 @@ class DormandPrince:
                         f"plant integrator: more than {MAX_SWITCHES_PER_CALL} friction mode "
                         f"switches in one step at t = {t!r}"
                     )
-                tau, y_new = self._locate_switch(sys, t, y, h, u, mode)
+                tau, y_new = self._locate_switch(sys, t, y, h, u, mode, k_start)
                 t = t + tau
                 y, mode = sys.next_mode(t, y_new, mode, tau > 0.0)
                 h_next = max(h, 1e-8)
+                k_start = None
                 continue
             t += h
             y = y_new
+            k_start = k_end  # first same as last: the derivative at the new (t, y)
             # the last step of a call is often cut short by t1: don't let it shrink the memory
             h_next = max(h_next, h * grow) if h < h_next else h * grow
         return y, mode, h_next
 
     def _locate_switch(
-        self, sys: SwitchedSystem, t: float, y: State, h: float, u: float, mode: int
+        self, sys: SwitchedSystem, t: float, y: State, h: float, u: float, mode: int, k1: State
     ) -> tuple[float, State]:
-        """The step length in (0, h] at which the switching function reaches zero (Illinois)."""
+        """The step length in (0, h] at which the switching function reaches zero (Illinois).
+
+        Every trial starts from (t, y) in ``mode``: ``k1`` is the derivative there."""
         lo, g_lo = 0.0, sys.switching_function(t, y, mode)
         hi = h
-        y_hi, _ = self.trial(sys, t, y, hi, u, mode)
+        y_hi = self.trial(sys, t, y, hi, u, mode, k1)[0]
         g_hi = sys.switching_function(t + hi, y_hi, mode)
         if g_lo <= 0.0:
             # Starting on the boundary (omega = 0 just after a switch): the mode may hold for a
@@ -197,7 +224,7 @@ class DormandPrince:
             probe = hi
             while g_lo <= 0.0 and probe > ROOT_TIME_TOL:
                 probe *= 0.25
-                y_probe, _ = self.trial(sys, t, y, probe, u, mode)
+                y_probe = self.trial(sys, t, y, probe, u, mode, k1)[0]
                 g_probe = sys.switching_function(t + probe, y_probe, mode)
                 if g_probe > 0.0:
                     lo, g_lo = probe, g_probe
@@ -210,7 +237,7 @@ class DormandPrince:
             mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
             if not lo < mid < hi:
                 mid = 0.5 * (lo + hi)
-            y_mid, _ = self.trial(sys, t, y, mid, u, mode)
+            y_mid = self.trial(sys, t, y, mid, u, mode, k1)[0]
             g_mid = sys.switching_function(t + mid, y_mid, mode)
             if g_mid == 0.0:
                 return mid, y_mid
