@@ -38,9 +38,32 @@ import math
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
 from controller_fmu.levant import LevantDifferentiator
-from controller_fmu.rbf import RbfLayer, RbfNetwork, halton_centres
+from controller_fmu.rbf import RbfLayer, RbfLayers, RbfNetworks, halton_centres
 from controller_fmu.trajectories import Reference
 from fmu_support.params import resolve
+
+NETWORKS = ("f1", "df1", "f2", "g2", "G1", "G2")  # on h(x): f1, f1', f2; on h(O): g2, G1, G2
+STEP_DIAGNOSTICS = (
+    "theta_ref",
+    "e1",
+    "omega_est",
+    "acc_est",
+    "x3_rate_est",
+    "s",
+    "sigma",
+    "d1_hat",
+    "d2_hat",
+    "f1_hat",
+    "df1_hat",
+    "f2_hat",
+    "g2_hat",
+    "G1_hat",
+    "G2_hat",
+    "u_eq",
+    "u_sw",
+    "u_unsat",
+)
+WEIGHT_NORMS = tuple(f"W_{name}_norm" for name in NETWORKS)
 
 
 class ArcController:
@@ -71,12 +94,21 @@ class ArcController:
         self.layer_o = RbfLayer(
             halton_centres(n, 4, p["rbf_span"]), p["rbf_width"], offsets, scales
         )
-        self.net_f1 = RbfNetwork(n, p["gamma_f1"], p["Gamma_f1"])
-        self.net_df1 = RbfNetwork(n, p["gamma_df1"], p["Gamma_df1"])
-        self.net_f2 = RbfNetwork(n, p["gamma_f2"], p["Gamma_f2"])
-        self.net_g2 = RbfNetwork(n, p["gamma_g2"], p["Gamma_g2"])
-        self.net_G1 = RbfNetwork(n, p["gamma_G1"], p["Gamma_G1"])
-        self.net_G2 = RbfNetwork(n, p["gamma_G2"], p["Gamma_G2"])
+        self.layers = RbfLayers([self.layer_x, self.layer_o])
+        # the six networks f1, f1', f2 (on h(x)) and g2, G1, G2 (on h(O)), one weight array
+        self.networks = RbfNetworks(
+            (2, 3),
+            n,
+            [p[f"gamma_{name}"] for name in NETWORKS],
+            [p[f"Gamma_{name}"] for name in NETWORKS],
+        )
+        self._gamma_f1, self._gamma_df1, self._gamma_f2 = self.networks.gammas[:3]
+        self._gamma_g2, self._gamma_G1, self._gamma_G2 = self.networks.gammas[3:]
+        # the parameters a step reads, as float attributes
+        self._lam, self._k, self._phi = p["lam"], p["k"], p["phi"]
+        self._eta1, self._eta2, self._u_max = p["eta1"], p["eta2"], p["u_max"]
+        self._P_s, self._c_v, self._kappa1 = p["P_s"], p["c_v"], p["kappa1"]
+        self._dob1_rate = p["dob1_rate"] >= 0.5
         substeps = int(p["diff_substeps"])
         # diff_known_input = 1: theta'' = x3 + f1_hat + (the d1 residual), the known part on
         # line 1 of (27)
@@ -105,8 +137,7 @@ class ArcController:
 
     def reset(self) -> None:
         """Back to the initial state: the next ``step`` initialises from its sample."""
-        for net in self.networks():
-            net.reset()
+        self.networks.reset()
         self.diff_theta.initialised = False
         self.diff_x3.initialised = False
         self.dob1.reset()
@@ -120,51 +151,21 @@ class ArcController:
         self.u_unsat = 0.0
         self._sample = (0.0, 0.0)  # the latest (theta, p_L)
         self._observed = (0.0, 0.0)  # the observers' d1_hat, d2_hat at the latest sample
-        self.diag: dict[str, float] = dict.fromkeys(self.diagnostic_names(), 0.0)
-
-    def networks(self) -> tuple[RbfNetwork, ...]:
-        """The six networks f1, f1', f2, g2, G1, G2."""
-        return (self.net_f1, self.net_df1, self.net_f2, self.net_g2, self.net_G1, self.net_G2)
+        # the latest step's diagnostics but the weight norms, in STEP_DIAGNOSTICS' order
+        self._diag: tuple[float, ...] = (0.0,) * len(STEP_DIAGNOSTICS)
 
     @staticmethod
     def diagnostic_names() -> tuple[str, ...]:
         """Names of the ``diagnostics`` entries."""
-        return (
-            "theta_ref",
-            "e1",
-            "omega_est",
-            "acc_est",
-            "x3_rate_est",
-            "s",
-            "sigma",
-            "d1_hat",
-            "d2_hat",
-            "f1_hat",
-            "df1_hat",
-            "f2_hat",
-            "g2_hat",
-            "G1_hat",
-            "G2_hat",
-            "u_eq",
-            "u_sw",
-            "u_unsat",
-            "W_f1_norm",
-            "W_df1_norm",
-            "W_f2_norm",
-            "W_g2_norm",
-            "W_G1_norm",
-            "W_G2_norm",
-        )
+        return (*STEP_DIAGNOSTICS, *WEIGHT_NORMS)
 
     def g2_nominal(self, p_L: float, u: float) -> float:
         """The datasheet g2 of (12): (D_m/J)(4 beta_e0 k_t0 / V_t0) sqrt(P_s - tanh(c_v u) p_L)."""
-        p = self.params
-        return self._g2_coef * math.sqrt(max(p["P_s"] - math.tanh(p["c_v"] * u) * p_L, 0.0))
+        return self._g2_coef * math.sqrt(max(self._P_s - math.tanh(self._c_v * u) * p_L, 0.0))
 
     def step(self, t: float, theta: float, p_L: float) -> float:
         """One sampled-data step at time t with the measured theta [rad] and p_L [Pa]; returns u."""
-        p = self.params
-        lam, k = p["lam"], p["k"]
+        lam, k = self._lam, self._k
         dt = 0.0 if self.t_prev is None else t - self.t_prev
         self.t_prev = t
         x3 = self._x3_per_pa * p_L
@@ -184,7 +185,7 @@ class ArcController:
         x3_rate = v[1]
         self._x3_prev_sample = x3
         # the velocity form of (37): the interval's change of the estimate in place of its rate
-        vel_form = p["dob1_rate"] >= 0.5 and dt > 0.0
+        vel_form = self._dob1_rate and dt > 0.0
         acc_dob = (omega_est - omega_prev) / dt if vel_form else acc_est
         # 2. errors and surface (14), (44): e2 from the velocity estimate
         xd, vd, ad, jd = self.reference.derivatives(t)
@@ -193,19 +194,13 @@ class ArcController:
         s = e2 + lam * e1
         # 2. shared activation vectors of the two input sets (32)
         u_prev = self.u
-        hx = self.layer_x.activate((theta, omega_est, x3))
-        ho = self.layer_o.activate((theta, omega_est, x3, u_prev))
+        h = self.layers.activate(((theta, omega_est, x3), (theta, omega_est, x3, u_prev)))
         # 3. outputs (33), (39), (46) and observers (37)
-        nf1 = self.net_f1
-        f1_hat = nf1.output(hx)
-        df1_hat = self.net_df1.output(hx)
-        f2_hat = self.net_f2.output(hx)
+        f1_hat, df1_hat, f2_hat, g2_net, G1_net, G2_hat = self.networks.outputs(h)
         g2_nom = self.g2_nominal(p_L, u_prev)
         # floor of Assumption 2 at the nominal g2 of p_L = 0 (g2_nom itself is 0 at p_L = P_s)
-        g2_net = self.net_g2.output(ho)
         g2_hat = max(g2_nom + g2_net, self._g2_min)
-        G1_hat = self.net_G1.output(ho) if self.use_dob else 0.0
-        G2_hat = self.net_G2.output(ho)
+        G1_hat = G1_net if self.use_dob else 0.0
         if self.observe_for_prediction:
             r1 = acc_dob - x3 - f1_hat
             d1_obs = self.dob1.update(r1, dt)
@@ -224,14 +219,17 @@ class ArcController:
         sigma = s_dot + k * s
         # 5. adaptation laws (36), (40), (47), used from the next step on
         # the observer's gain on f1_hat in d1_hat' (37): 1/kappa1, or l1 = 2/kappa1 (type 2)
-        kappa1_term = self.dob1_order / p["kappa1"] if self.use_dob else 0.0
-        nf1.adapt(hx, nf1.gamma * (lam + k - kappa1_term) * sigma, dt)
-        self.net_df1.adapt(hx, self.net_df1.gamma * sigma, dt)
-        self.net_f2.adapt(hx, self.net_f2.gamma * sigma, dt)
-        self.net_g2.adapt(ho, 0.5 * self.net_g2.gamma * sigma * u_prev, dt)
-        if self.use_dob:
-            self.net_G1.adapt(ho, 0.5 * self.net_G1.gamma * sigma, dt)
-        self.net_G2.adapt(ho, 0.5 * self.net_G2.gamma * sigma, dt)
+        # (without the observers G1 is not adapted: a zero drive keeps its zero weights)
+        kappa1_term = self.dob1_order / self._kappa1 if self.use_dob else 0.0
+        drives = (
+            self._gamma_f1 * (lam + k - kappa1_term) * sigma,
+            self._gamma_df1 * sigma,
+            self._gamma_f2 * sigma,
+            0.5 * self._gamma_g2 * sigma * u_prev,
+            0.5 * self._gamma_G1 * sigma if self.use_dob else 0.0,
+            0.5 * self._gamma_G2 * sigma,
+        )
+        self.networks.adapt(h, drives, dt)
         # 6. control law (43), read as in docs/deviations.md
         numerator = (
             -f2_hat
@@ -246,35 +244,36 @@ class ArcController:
         )
         self._f1_prev = f1_hat
         u_eq = numerator / g2_hat
-        phi = p["phi"]
+        phi = self._phi
         if phi > 0.0:
             switch = max(-1.0, min(1.0, sigma / phi))
         else:
             switch = 1.0 if sigma > 0.0 else -1.0 if sigma < 0.0 else 0.0
-        u_sw = -(p["eta1"] * switch + p["eta2"] * sigma) / g2_hat
+        u_sw = -(self._eta1 * switch + self._eta2 * sigma) / g2_hat
         u = u_eq + u_sw
-        u_max = p["u_max"]
+        u_max = self._u_max
         self.u_unsat = u
         self.u = u_max if u > u_max else -u_max if u < -u_max else u
-        d = self.diag
-        d["theta_ref"] = xd
-        d["e1"] = e1
-        d["omega_est"] = omega_est
-        d["acc_est"] = acc_est
-        d["x3_rate_est"] = x3_rate
-        d["s"] = s
-        d["sigma"] = sigma
-        d["d1_hat"] = d1_hat
-        d["d2_hat"] = d2_hat
-        d["f1_hat"] = f1_hat
-        d["df1_hat"] = df1_hat
-        d["f2_hat"] = f2_hat
-        d["g2_hat"] = g2_hat
-        d["G1_hat"] = G1_hat
-        d["G2_hat"] = G2_hat
-        d["u_eq"] = u_eq
-        d["u_sw"] = u_sw
-        d["u_unsat"] = u
+        self._diag = (
+            xd,
+            e1,
+            omega_est,
+            acc_est,
+            x3_rate,
+            s,
+            sigma,
+            d1_hat,
+            d2_hat,
+            f1_hat,
+            df1_hat,
+            f2_hat,
+            g2_hat,
+            G1_hat,
+            G2_hat,
+            u_eq,
+            u_sw,
+            u,
+        )
         return self.u
 
     def enable_prediction(self) -> None:
@@ -306,19 +305,23 @@ class ArcController:
         parameters, the reference and the RBF layers (centres, widths; their activation buffers
         are refilled at the start of every step). For the delay compensation's look-ahead step
         (controller_fmu/delay.py): 40 % cheaper than ``copy.deepcopy``, the same arithmetic."""
-        shared = (self.params, self.reference, self.layer_x, self.layer_o)
+        shared = (self.params, self.reference, self.layer_x, self.layer_o, self.layers)
         return copy.deepcopy(self, {id(obj): obj for obj in shared})
+
+    @property
+    def diag(self) -> dict[str, float]:
+        """The latest step's diagnostics but the weight norms (theta_ref, e1, ..., u_unsat)."""
+        return dict(zip(STEP_DIAGNOSTICS, self._diag, strict=True))
+
+    def weight_norms(self) -> list[float]:
+        """||W_hat|| of f1, f1', f2, g2, G1, G2 (Fig. 6), computed when asked."""
+        return self.networks.weight_norms()
 
     def diagnostics(self) -> dict[str, float]:
         """The latest step's diagnostic values (theta_ref, e1, omega_est, sigma, d1_hat, ...)."""
         d = self.diag
-        for name, net in zip(
-            ("W_f1_norm", "W_df1_norm", "W_f2_norm", "W_g2_norm", "W_G1_norm", "W_G2_norm"),
-            self.networks(),
-            strict=True,
-        ):
-            d[name] = net.weight_norm()
-        return dict(d)
+        d.update(zip(WEIGHT_NORMS, self.weight_norms(), strict=True))
+        return d
 
 
 class RbfSmcController(ArcController):

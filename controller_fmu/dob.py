@@ -5,7 +5,10 @@
 
 Each is a first-order lag of time constant kappa driven by a residual r (the measured derivative
 minus what the networks explain). With r held over a step of length dt the lag is integrated
-exactly, d_hat <- r + (d_hat - r) exp(-dt / kappa), stable for any dt / kappa. The residual is the
+exactly, d_hat <- r + (d_hat - r) exp(-dt / kappa), stable for any dt / kappa. The coefficients
+are cached for each dt seen: the differences of successive times snapped to the 1 ns grid take a
+handful of values in a run (t_k - t_k-1 is not the same double at every k), so a cache of the last
+dt alone misses on about half the steps. The residual is the
 one sampled at the end of the interval (the newest sample), and g2_hat u uses the input u that was
 held over that interval: the previous step's output (docs/deviations.md).
 
@@ -16,6 +19,18 @@ held over that interval: the previous step's output (docs/deviations.md).
 from __future__ import annotations
 
 import math
+from typing import TypeVar
+
+T = TypeVar("T")
+CACHED_STEPS = 64  # distinct dt kept: differences of snapped times take a handful of values
+
+
+def cache_for(cache: dict[float, T], dt: float, value: T) -> T:
+    """Store a coefficient computed for dt (emptied first when full: irregular steps)."""
+    if len(cache) >= CACHED_STEPS:
+        cache.clear()
+    cache[dt] = value
+    return value
 
 
 class DisturbanceObserver:
@@ -27,8 +42,7 @@ class DisturbanceObserver:
         self.kappa = float(kappa)
         self.d_hat = 0.0
         self.rate = 0.0  # d_hat', eq. (37), at the latest residual
-        self._dt = -1.0
-        self._decay = 1.0
+        self._decays: dict[float, float] = {}  # exp(-dt / kappa) for each dt seen
 
     def reset(self) -> None:
         """Estimate and rate back to zero."""
@@ -38,10 +52,10 @@ class DisturbanceObserver:
     def update(self, residual: float, dt: float) -> float:
         """Eq. (37) over dt with the residual held: returns the new d_hat."""
         if dt > 0.0:
-            if dt != self._dt:
-                self._decay = math.exp(-dt / self.kappa)
-                self._dt = dt
-            self.d_hat = residual + (self.d_hat - residual) * self._decay
+            decay = self._decays.get(dt)
+            if decay is None:
+                decay = cache_for(self._decays, dt, math.exp(-dt / self.kappa))
+            self.d_hat = residual + (self.d_hat - residual) * decay
         self.rate = (residual - self.d_hat) / self.kappa
         return self.d_hat
 
@@ -70,8 +84,7 @@ class Type2DisturbanceObserver:
         self.d_hat = 0.0
         self.q = 0.0
         self.rate = 0.0
-        self._dt = -1.0
-        self._phi = (1.0, 0.0, 0.0, 1.0)
+        self._phis: dict[float, tuple[float, float, float, float]] = {}  # exp(A dt) by dt
 
     def reset(self) -> None:
         """Estimate, rate state and rate back to zero."""
@@ -80,18 +93,19 @@ class Type2DisturbanceObserver:
         self.rate = 0.0
 
     def transition(self, dt: float) -> tuple[float, float, float, float]:
-        """exp(A dt) of the (e, q) system as (a11, a12, a21, a22), cached for a repeated dt."""
-        if dt != self._dt:
+        """exp(A dt) of the (e, q) system as (a11, a12, a21, a22), cached for each dt seen."""
+        phi = self._phis.get(dt)
+        if phi is None:
             w = self.w
             decay = math.exp(-w * dt)
-            self._phi = (
+            phi = (
                 decay * (1.0 - w * dt),
                 -decay * dt,
                 decay * w * w * dt,
                 decay * (1.0 + w * dt),
             )
-            self._dt = dt
-        return self._phi
+            cache_for(self._phis, dt, phi)
+        return phi
 
     def update(self, residual: float, dt: float) -> float:
         """Over dt with the residual held: returns the new d_hat."""
