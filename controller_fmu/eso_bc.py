@@ -61,7 +61,7 @@ import math
 
 import numpy as np
 
-from controller_fmu.sampled import NS_PER_S, discretise
+from controller_fmu.sampled import NS_PER_S, discretise, elapsed_ns
 from controller_fmu.trajectories import Reference
 from fmu_support.params import (
     ANGLE,
@@ -331,9 +331,7 @@ class EsoBcController:
             self.x1_hat, self.x2_hat, self.d1_hat = x1, 0.0, 0.0
             self.x3_hat, self.d2_hat = x3, 0.0
         else:
-            dt_ns = round((t - self.t_prev) * NS_PER_S)
-            if dt_ns < 0:
-                raise ValueError(f"time went back from {self.t_prev!r} s to {t!r} s")
+            dt_ns = elapsed_ns(self.t_prev, t)
             if dt_ns > 0:
                 self._advance(dt_ns, x1, x3)
         self.t_prev, self.x1_prev, self.x3_prev = t, x1, x3

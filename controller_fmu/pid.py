@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from controller_fmu.sampled import NS_PER_S
+from controller_fmu.sampled import NS_PER_S, elapsed_ns
 from controller_fmu.trajectories import Reference
 from fmu_support.params import (
     ANGLE,
@@ -115,9 +115,7 @@ class PidController:
             self.started = True
             self.theta_filt = theta
         else:
-            dt_ns = round((t - self.t_prev) * NS_PER_S)
-            if dt_ns < 0:
-                raise ValueError(f"time went back from {self.t_prev!r} s to {t!r} s")
+            dt_ns = elapsed_ns(self.t_prev, t)
             if dt_ns > 0:
                 self._advance(dt_ns, theta, e)
         self.t_prev, self.theta_prev, self.e_prev = t, theta, e

@@ -211,6 +211,12 @@ class RbfNetworks:
         np.multiply(h[:, None, None, :], gain_h, out=self._tmp)
         w += self._tmp
 
+    def squared_weights(self) -> float:
+        """The sum of every weight squared: finite exactly when every weight norm is (each
+        norm squared is a part of it), at the cost of one dot product."""
+        w = self.weights.ravel()
+        return float(np.dot(w, w))
+
     def weight_norms(self) -> list[float]:
         """||W_hat|| of every network, the quantity plotted in the paper's Fig. 6."""
         w = self.weights

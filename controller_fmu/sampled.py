@@ -14,6 +14,16 @@ import numpy as np
 NS_PER_S = 1_000_000_000
 
 
+def elapsed_ns(t_prev: float, t: float) -> int:
+    """The step from t_prev to t as the 1 ns grid defines it (an integer: the differences of
+    snapped times as doubles take a dozen values for one step length, their count does not);
+    ValueError if time went back."""
+    dt_ns = round((t - t_prev) * NS_PER_S)
+    if dt_ns < 0:
+        raise ValueError(f"time went back from {t_prev!r} s to {t!r} s")
+    return dt_ns
+
+
 def expm(m: np.ndarray) -> np.ndarray:
     """Matrix exponential by scaling and squaring of a 30-term Taylor series.
 

@@ -6,9 +6,10 @@ advances its internal states to t and outputs u(t), which the plant holds over [
 
 from __future__ import annotations
 
+import operator
 from typing import Any, ClassVar
 
-from controller_fmu.arc import ArcController, RbfSmcController
+from controller_fmu.arc import NETWORKS, ArcController, RbfSmcController
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import ESO_BC_PARAMETERS, EsoBcController
@@ -44,8 +45,20 @@ D1_HAT = Signal("d1_hat", "rad/s2", "estimate of the mismatched disturbance d1")
 D2_HAT = Signal("d2_hat", "rad/s3", "estimate of the matched disturbance d2")
 WEIGHT_NORMS = tuple(
     Signal(f"W_{name}_norm", "1", f"Euclidean norm of the {name} network's weights, Fig. 6")
-    for name in ("f1", "df1", "f2", "g2", "G1", "G2")
+    for name in NETWORKS
 )
+
+
+def _weight_norm_output(index: int) -> property:
+    """Output W_<network>_norm: computed from the core when read (its start value is 0)."""
+
+    def get(slave: ControllerSlave) -> float:
+        return slave._weight_norm(index)
+
+    def ignore(slave: ControllerSlave, value: float) -> None:
+        pass  # the slave's set-up writes every output's start value
+
+    return property(get, ignore)
 
 
 DELAY_COMPENSATION = Param(
@@ -101,11 +114,40 @@ class ControllerSlave(TableSlave):
     INPUTS = (*MEASUREMENTS, U_APPLIED)
     DIAGNOSTICS: ClassVar[tuple[Signal, ...]] = ()
     DELAY_PREDICTOR: ClassVar[int] = 1  # the default of delay_predictor (docs/hosts.md)
+    # diagnostics computed only when a host reads them (fmi2GetReal calls the getter): the ARC's
+    # weight norms; the rest are copied from the core after every step
+    ON_READ: ClassVar[tuple[Signal, ...]] = ()
+
+    def __init__(self, **kwargs: Any) -> None:
+        self._norms: tuple[Any, list[float]] | None = None  # this step's weight norms, once read
+        super().__init__(**kwargs)
+        if self.ON_READ:
+            # the finiteness check after each step reads the other outputs and, for the weight
+            # norms, the sum of all squared weights (finite iff every norm is); only when that
+            # fails are the norms computed, and the check's message names the one at fault
+            lazy = {s.name for s in self.ON_READ}
+            eager = [s.name for s in self.OUTPUTS if s.name not in lazy]
+            self._outputs = operator.attrgetter(*eager, "_squared_weights")
+
+    @property
+    def _squared_weights(self) -> float:
+        controller = self.core.core if self._phase == "initialized" else None
+        return 0.0 if controller is None else controller.networks.squared_weights()
+
+    def _weight_norm(self, index: int) -> float:
+        if self._phase != "initialized":
+            return 0.0
+        cached = self._norms  # (the core they are of: fmi2SetFMUstate puts in another one)
+        if cached is None or cached[0] is not self.core:
+            cached = self._norms = (self.core, self.core.core.weight_norms())
+        return cached[1][index]
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if cls.DIAGNOSTICS:
             cls.OUTPUTS = (CONTROL, *cls.DIAGNOSTICS)
+        for index, signal in enumerate(cls.ON_READ):  # ON_READ is WEIGHT_NORMS or empty
+            setattr(cls, signal.name, _weight_norm_output(index))
         if cls.PARAMETERS and DELAY_COMPENSATION not in cls.PARAMETERS:
             predictor = delay_predictor(cls.DELAY_PREDICTOR)
             cls.PARAMETERS = (*cls.PARAMETERS, DELAY_COMPENSATION, predictor, DELAY_FORGETTING)
@@ -123,9 +165,16 @@ class ControllerSlave(TableSlave):
         self.u = self.core.step(t, self.theta, self.p_L, self.u_applied, h)
 
     def publish(self) -> None:
-        values = self.core.diagnostics() if self._phase == "initialized" else {}
+        self._norms = None
+        if self._phase != "initialized":
+            values = {}
+        elif self.ON_READ:
+            values = self.core.core.diag  # without the ones computed on read
+        else:
+            values = self.core.diagnostics()
         for s in self.DIAGNOSTICS:
-            setattr(self, s.name, float(values.get(s.name, 0.0)))
+            if s not in self.ON_READ:
+                setattr(self, s.name, float(values.get(s.name, 0.0)))
 
 
 class ArcControllerSlave(ControllerSlave):
@@ -139,6 +188,7 @@ class ArcControllerSlave(ControllerSlave):
     CORE = ArcController
     PARAMETERS = ARC_PARAMETERS
     DIAGNOSTICS = (THETA_REF, E1, OMEGA_EST, SIGMA, D1_HAT, D2_HAT, *WEIGHT_NORMS)
+    ON_READ = WEIGHT_NORMS
 
 
 class RbfSmcControllerSlave(ControllerSlave):
@@ -150,6 +200,7 @@ class RbfSmcControllerSlave(ControllerSlave):
     PARAMETERS = RBF_SMC_PARAMETERS
     DELAY_PREDICTOR = 2
     DIAGNOSTICS = (THETA_REF, E1, OMEGA_EST, SIGMA, *WEIGHT_NORMS)
+    ON_READ = WEIGHT_NORMS
 
 
 class EsoBcControllerSlave(ControllerSlave):

@@ -1,0 +1,105 @@
+"""What one step of the two cores costs, and where it goes: the ARC default closed loop run
+monolithically (the cores called directly, as ehss/monolithic.py does) for 5 s on the slow
+scenario.
+
+Prints the median and mean of the ARC core step, of its published diagnostics (what the
+controller FMU copies out after a step) and of the plant core step, best of ``--repeat`` runs
+(timings per call with perf_counter); then a cProfile of one run: each module's share of the own
+time (tottime) of the two cores, and the functions that cost most, per 1 ms step.
+
+    .venv/bin/python scripts/core_profile.py [--repeat 5] [--seconds 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import statistics
+import time
+from collections import defaultdict
+
+from controller_fmu.arc import ArcController
+from controller_fmu.trajectories import SCENARIOS
+from plant_fmu.model import EhssPlant
+
+H = 1e-3
+
+
+def published(ctrl: ArcController) -> object:
+    """What the controller FMU publishes after a step (controller_fmu/slaves.py): the step's
+    diagnostics, and for the weight norms only the sum its finiteness check reads."""
+    return ctrl.diag, ctrl.networks.squared_weights()
+
+
+def timed_run(seconds: float) -> dict[str, list[float]]:
+    plant, ctrl = EhssPlant(), ArcController(**SCENARIOS["slow"])
+    clock = time.perf_counter
+    times: dict[str, list[float]] = {"arc": [], "diagnostics": [], "plant": []}
+    for k in range(round(seconds / H)):
+        t = k * H
+        theta, p_L = plant.measurement(t)
+        t0 = clock()
+        u = ctrl.step(t, theta, p_L)
+        t1 = clock()
+        published(ctrl)
+        t2 = clock()
+        plant.step(t, H, u)
+        t3 = clock()
+        times["arc"].append(t1 - t0)
+        times["diagnostics"].append(t2 - t1)
+        times["plant"].append(t3 - t2)
+    return times
+
+
+def profile(seconds: float, top: int) -> None:
+    plant, ctrl = EhssPlant(), ArcController(**SCENARIOS["slow"])
+    n = round(seconds / H)
+
+    def loop() -> None:
+        for k in range(n):
+            t = k * H
+            theta, p_L = plant.measurement(t)
+            u = ctrl.step(t, theta, p_L)
+            published(ctrl)
+            plant.step(t, H, u)
+
+    prof = cProfile.Profile()
+    prof.runcall(loop)
+    stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    by_module: dict[str, float] = defaultdict(float)
+    rows = []
+    for (path, line, name), (_, calls, tottime, _, _) in stats.items():
+        module = path.rsplit("/", 2)
+        where = "/".join(module[-2:]) if len(module) > 1 else path
+        by_module[where] += tottime
+        rows.append((tottime, calls, f"{where}:{line}({name})"))
+    total = sum(by_module.values())
+    print(f"\ncProfile, own time per 1 ms step (profiled: {total / n * 1e6:.1f} us per step)")
+    for where, tottime in sorted(by_module.items(), key=lambda kv: -kv[1])[:top]:
+        print(f"  {tottime / n * 1e6:7.2f} us  {100 * tottime / total:5.1f} %  {where}")
+    print("functions:")
+    for tottime, calls, name in sorted(rows, reverse=True)[:top]:
+        print(f"  {tottime / n * 1e6:7.2f} us  {calls / n:6.2f} calls/step  {name}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--top", type=int, default=12)
+    args = parser.parse_args()
+    best: dict[str, tuple[float, float]] = {}
+    for _ in range(args.repeat):
+        for part, values in timed_run(args.seconds).items():
+            median, mean = statistics.median(values) * 1e6, statistics.fmean(values) * 1e6
+            if part not in best or median < best[part][0]:
+                best[part] = (median, mean)
+    print(f"per 1 ms step, best median of {args.repeat} runs of {args.seconds} s [us]:")
+    for part, (median, mean) in best.items():
+        print(f"  {part:12s} median {median:6.1f}  mean {mean:6.1f}")
+    profile(args.seconds, args.top)
+
+
+if __name__ == "__main__":
+    main()
