@@ -309,6 +309,11 @@ class ArcController:
         return copy.deepcopy(self, {id(obj): obj for obj in shared})
 
     @property
+    def step_values(self) -> tuple[float, ...]:
+        """The latest step's diagnostics but the weight norms, in STEP_DIAGNOSTICS' order."""
+        return self._diag
+
+    @property
     def diag(self) -> dict[str, float]:
         """The latest step's diagnostics but the weight norms (theta_ref, e1, ..., u_unsat)."""
         return dict(zip(STEP_DIAGNOSTICS, self._diag, strict=True))

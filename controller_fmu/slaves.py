@@ -9,7 +9,7 @@ from __future__ import annotations
 import operator
 from typing import Any, ClassVar
 
-from controller_fmu.arc import NETWORKS, ArcController, RbfSmcController
+from controller_fmu.arc import NETWORKS, STEP_DIAGNOSTICS, ArcController, RbfSmcController
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import ESO_BC_PARAMETERS, EsoBcController
@@ -117,6 +117,7 @@ class ControllerSlave(TableSlave):
     # diagnostics computed only when a host reads them (fmi2GetReal calls the getter): the ARC's
     # weight norms; the rest are copied from the core after every step
     ON_READ: ClassVar[tuple[Signal, ...]] = ()
+    _step_fields: ClassVar[tuple[tuple[str, int], ...]] = ()
 
     def __init__(self, **kwargs: Any) -> None:
         self._norms: tuple[Any, list[float]] | None = None  # this step's weight norms, once read
@@ -148,6 +149,12 @@ class ControllerSlave(TableSlave):
             cls.OUTPUTS = (CONTROL, *cls.DIAGNOSTICS)
         for index, signal in enumerate(cls.ON_READ):  # ON_READ is WEIGHT_NORMS or empty
             setattr(cls, signal.name, _weight_norm_output(index))
+        if cls.ON_READ:  # the other diagnostics by their place in the core's step values
+            cls._step_fields = tuple(
+                (s.name, STEP_DIAGNOSTICS.index(s.name))
+                for s in cls.DIAGNOSTICS
+                if s not in cls.ON_READ
+            )
         if cls.PARAMETERS and DELAY_COMPENSATION not in cls.PARAMETERS:
             predictor = delay_predictor(cls.DELAY_PREDICTOR)
             cls.PARAMETERS = (*cls.PARAMETERS, DELAY_COMPENSATION, predictor, DELAY_FORGETTING)
@@ -166,12 +173,12 @@ class ControllerSlave(TableSlave):
 
     def publish(self) -> None:
         self._norms = None
-        if self._phase != "initialized":
-            values = {}
-        elif self.ON_READ:
-            values = self.core.core.diag  # without the ones computed on read
-        else:
-            values = self.core.diagnostics()
+        if self._phase == "initialized" and self.ON_READ:
+            values = self.core.core.step_values
+            for name, index in self._step_fields:
+                setattr(self, name, values[index])
+            return
+        values = self.core.diagnostics() if self._phase == "initialized" else {}
         for s in self.DIAGNOSTICS:
             if s not in self.ON_READ:
                 setattr(self, s.name, float(values.get(s.name, 0.0)))
