@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import copy
 import math
+import operator
 
 from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
 from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
@@ -64,6 +65,10 @@ STEP_DIAGNOSTICS = (
     "u_unsat",
 )
 WEIGHT_NORMS = tuple(f"W_{name}_norm" for name in NETWORKS)
+# the step values predict_measurements reads
+_PREDICTION_FIELDS = operator.itemgetter(
+    *(STEP_DIAGNOSTICS.index(n) for n in ("omega_est", "f1_hat", "f2_hat", "g2_hat", "G1_hat"))
+)
 
 
 class ArcController:
@@ -293,11 +298,11 @@ class ArcController:
         if not self.observe_for_prediction:
             raise RuntimeError("predict_measurements needs enable_prediction() before the steps")
         theta, p_L = self._sample
-        d = self.diag
+        omega_est, f1_hat, f2_hat, g2_hat, G1_hat = _PREDICTION_FIELDS(self._diag)
         d1_hat, d2_hat = self._observed
-        acc = self._x3_per_pa * p_L + d["f1_hat"] + d1_hat
-        x3_rate = d["f2_hat"] + d["g2_hat"] * u_held + d["G1_hat"] + d2_hat
-        theta_ahead = theta + h * d["omega_est"] + h * h / 2.0 * acc + h**3 / 6.0 * x3_rate
+        acc = self._x3_per_pa * p_L + f1_hat + d1_hat
+        x3_rate = f2_hat + g2_hat * u_held + G1_hat + d2_hat
+        theta_ahead = theta + h * omega_est + h * h / 2.0 * acc + h**3 / 6.0 * x3_rate
         return theta_ahead, p_L + h * x3_rate / self._x3_per_pa
 
     def copy_for_prediction(self) -> ArcController:

@@ -136,7 +136,8 @@ class ControllerSlave(TableSlave):
         return 0.0 if controller is None else controller.networks.squared_weights()
 
     def _weight_norm(self, index: int) -> float:
-        if self._phase != "initialized":
+        # (read by pythonfmu's registration too, before the slave has a phase: then 0)
+        if getattr(self, "_phase", None) != "initialized":
             return 0.0
         cached = self._norms  # (the core they are of: fmi2SetFMUstate puts in another one)
         if cached is None or cached[0] is not self.core:
