@@ -37,6 +37,7 @@ CASES: dict[str, tuple[list[str], str]] = {
         ["--stop", STOP, "--jobs", "2"],
         r"ESO-BC +median +[\d.]+ us +p99",
     ),
+    "core_profile.py": (["--stop", STOP, "--repeat", "1", "--top", "3"], r"plant +median +[\d.]+"),
     "delay_study.py": (
         ["pid", "gs", "arx", "--stop", STOP, "--after", "0.02"],
         r"pid arx +[\d.]+ / [\d.]+ / [\d.]+ / [\d.]+",
