@@ -68,13 +68,20 @@ KAPPA1_VELOCITY = 2.0 * KAPPA_PRINTED  # 10 ms
 # residual of (37). L then bounds the second derivative of that residual. The settling rule
 # (delta1 / L)^(1/2) = kappa1 (a change of the residual of the size of d1's bound (61) followed
 # within the observer's time constant) gives L = delta1 / kappa1^2 = 6e7 at kappa1 = 5 ms; the
-# default is the measured frontier below it (docs/deviations.md, "The ARC's stability margins"):
-# on plants of higher gain the command chatters from L = 6e7 up, encoder noise reaches it more
-# from L = 3e7 down, and 4e7 (a settling time of 6.1 ms) keeps both within their limits.
+# default is the measured frontier above it (docs/deviations.md, "The ARC under sensor noise").
+# Below about 8e7 the fast trajectory's residual outruns L: (27) leaves its exact regime and its
+# command carries 1.6 times the slow one's theta and p_L noise, past the 0.03 V of the noise
+# criterion; from 8e7 both carry the same. 1e8 (a settling time of 3.9 ms) with DIFF_SUBSTEPS
+# keeps the noise index at 0.020-0.025 V with the nominal M_e unchanged.
 D1_BOUND = 1.5e3  # [rad/s2], amplitude of d1 in (61) (Assumption 3)
 L_THETA_SETTLING = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as printed
-L_THETA = 4e7  # [rad/s4]
+L_THETA = 1e8  # [rad/s4]
 _ZETA = levant_gains(3, L_THETA)
+# Livne-Levant sub-steps per sample of (27) and (28): the discrete differentiator's own sampling
+# error scales as L tau^2 (tau = T / substeps). At L_THETA = 1e8, 30 sub-steps bring L tau^2 to
+# 0.11 rad/s2, below the 0.4 of L = 4e7 with 10, and the noise-free chattering index of slow
+# c_f = 0 (0-4 s) from 0.013 V (10 sub-steps) to 0.006 V, that of L = 4e7 with 10.
+DIFF_SUBSTEPS = 30
 
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
@@ -139,7 +146,7 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         "diff_substeps",
         "-",
         "1",
-        10,
+        DIFF_SUBSTEPS,
         "internal Livne-Levant sub-steps of both differentiators per sampling interval",
         lower=1,
         upper=1000,

@@ -85,33 +85,37 @@ def test_one_sample_of_delay_with_the_learned_predictor_keeps_the_gauss_seidel_e
     assert jacobi["chattering_v"] <= CHATTER_LIMIT_V
 
 
-def test_theta_and_pressure_noise_stay_within_the_noise_limits() -> None:
+@pytest.mark.parametrize("c_f", [0.0, 100.0])
+def test_theta_and_pressure_noise_stay_within_the_noise_limits(c_f: float) -> None:
     """theta noise 1e-6 rad and p_L noise 1e4 Pa together (the error on the true theta): M_e
     within 1.25 times the noise-free figure and a chattering index of at most 0.03 V; the
     previous gains carry more than 0.03 V of that noise into u."""
     noise = {"theta_noise": 1e-6, "p_L_noise": 1e4}
-    clean, noisy = run({}, {}, c_f=100.0), run({}, noise, c_f=100.0)
+    clean, noisy = run({}, {}, c_f=c_f), run({}, noise, c_f=c_f)
     assert noisy["max_deg"] <= 1.25 * clean["max_deg"]
     assert noisy["chattering_v"] <= 0.03
-    assert run(PREVIOUS, noise, c_f=100.0)["chattering_v"] > 0.03
+    assert run(PREVIOUS, noise, c_f=c_f)["chattering_v"] > 0.03
 
 
 def test_the_fast_trajectory_carries_more_noise_into_u_until_l_theta_bounds_its_residual() -> None:
     """Open loop (scripts/arc_noise_paths.py; docs/deviations.md, "The ARC under sensor noise"):
-    at the default L_theta = 4e7 the fast trajectory's command carries about 1.6 times the slow
-    one's theta and p_L noise (its d1 residual outruns L, and (27) leaves its exact regime); at
-    L_theta = 8e7 with 20 sub-steps both carry the same."""
+    at L_theta = 4e7 with 10 sub-steps the fast trajectory's command carries about 1.6 times the
+    slow one's theta and p_L noise (its d1 residual outruns L, and (27) leaves its exact regime);
+    at L_theta = 8e7 with 20 sub-steps both carry the same, and at the default 1e8 with 30."""
     noise = (1e-6, 1e4)
+    lower = {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, 4e7))}
+    lower["diff_substeps"] = 10
     higher = {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, 8e7))}
     higher["diff_substeps"] = 20
     ratio = {}
-    for name, gains in (("default", {}), ("higher", higher)):
+    for name, gains in (("lower", lower), ("higher", higher), ("default", {})):
         u = {
             s: arc_noise_paths.noise_paths(s, 0.0, gains, 1.0, noise)["u"] for s in ("slow", "fast")
         }
         ratio[name] = u["fast"] / u["slow"]
-    assert ratio["default"] > 1.3  # measured 1.59
+    assert ratio["lower"] > 1.3  # measured 1.59
     assert ratio["higher"] < 1.2  # measured 1.08
+    assert ratio["default"] < 1.2
 
 
 def test_the_study_scripts_run_on_a_tiny_horizon(capsys, tmp_path: Path) -> None:
