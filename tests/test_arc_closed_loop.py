@@ -29,8 +29,8 @@ from plant_fmu.model import EhssPlant
 # The default (lambda 450, k 175, phi 40, (27) with its known input at L 1e8 with 30 sub-steps,
 # type-2 observers, the d1 line in the velocity form of (37) with kappa1 = 5 ms), measured over
 # 0-10 s at 1 ms (scripts/arc_margins.py --only nominal --stop-nominal 10): 0.0429 / 0.0591 /
-# 0.0586 / 0.0474 deg; slow c_f = 100 after the start 0.0346 deg (the printed surface lambda 1000, k 150:
-# 0.0396 / 0.0490 / 0.0531 / 0.0413 deg)
+# 0.0586 / 0.0474 deg (the printed surface lambda 1000, k 150: 0.0396 / 0.0490 / 0.0531 /
+# 0.0413 deg)
 MAX_ERROR_REACHED_DEG = 0.07
 SLOW_SMOOTHED_FLOOR_DEG = 0.06
 SLOW_SMOOTHED_AFTER_START_DEG = 0.04
