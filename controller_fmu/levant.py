@@ -136,10 +136,15 @@ class LevantDifferentiator:
         self, f0: float, df: float, tau: float, m: int, k0: float = 0.0, dk: float = 0.0
     ) -> None:
         """Eq. (27), n = 3, unrolled: the same arithmetic as ``_run`` on local floats; the known
-        input k0 + dk j, if any, on line 1 (theta'' = k + phi: z2 estimates phi)."""
+        input k0 + dk j, if any, on line 1 (theta'' = k + phi: z2 estimates phi).
+
+        The lines are advanced in the order z0, z1, z2, z3 (each reads only the older z of the
+        lines below it), so no tuple is built; z3 + k_rate, the same sum in z0's and z1's
+        Taylor terms, is formed once; tau v3 = -+(tau s4) exactly."""
         g0, g1, g2, g3 = self.gains
         p0, p1, p2 = self.powers
         t2, t3 = tau * tau / 2.0, tau**3 / 6.0
+        tg3 = tau * g3
         k_rate = dk / tau
         z0, z1, z2, z3 = self.z
         for j in range(m):
@@ -151,23 +156,26 @@ class LevantDifferentiator:
             e = z2 - v1
             v2 = z3 - g2 * e**p2 if e > 0.0 else z3 + g2 * (-e) ** p2 if e < 0.0 else z3
             e = z3 - v2
-            v3 = -g3 if e > 0.0 else g3 if e < 0.0 else 0.0
-            z0, z1, z2, z3 = (
-                z0 + tau * v0 + t2 * (z2 + k) + t3 * (z3 + k_rate),
-                z1 + tau * (v1 + k) + t2 * (z3 + k_rate),
-                z2 + tau * v2,
-                z3 + tau * v3,
-            )
+            z3k = z3 + k_rate
+            z0 = z0 + tau * v0 + t2 * (z2 + k) + t3 * z3k
+            z1 = z1 + tau * (v1 + k) + t2 * z3k
+            z2 = z2 + tau * v2
+            z3 = z3 - tg3 if e > 0.0 else z3 + tg3 if e < 0.0 else z3 + 0.0
         self.z = [z0, z1, z2, z3]
 
     def _run2(
         self, f0: float, df: float, tau: float, m: int, k0: float = 0.0, dk: float = 0.0
     ) -> None:
         """Eq. (28), n = 2, unrolled: the same arithmetic as ``_run`` on local floats; the known
-        input k0 + dk j, if any, on line 0 (x3' = k + phi: z1 estimates phi)."""
+        input k0 + dk j, if any, on line 0 (x3' = k + phi: z1 estimates phi). Lines advanced in
+        order as in ``_run3``."""
+        if self.known_line is None:
+            self._run2_plain(f0, df, tau, m)
+            return
         g0, g1, g2 = self.gains
         p0, p1 = self.powers
         t2 = tau * tau / 2.0
+        tg2 = tau * g2
         k_rate = dk / tau
         z0, z1, z2 = self.z
         for j in range(m):
@@ -177,8 +185,28 @@ class LevantDifferentiator:
             e = z1 - v0
             v1 = z2 - g1 * e**p1 if e > 0.0 else z2 + g1 * (-e) ** p1 if e < 0.0 else z2
             e = z2 - v1
-            v2 = -g2 if e > 0.0 else g2 if e < 0.0 else 0.0
-            z0, z1, z2 = z0 + tau * (v0 + k) + t2 * (z2 + k_rate), z1 + tau * v1, z2 + tau * v2
+            z0 = z0 + tau * (v0 + k) + t2 * (z2 + k_rate)
+            z1 = z1 + tau * v1
+            z2 = z2 - tg2 if e > 0.0 else z2 + tg2 if e < 0.0 else z2 + 0.0
+        self.z = [z0, z1, z2]
+
+    def _run2_plain(self, f0: float, df: float, tau: float, m: int) -> None:
+        """Eq. (28) without a known input: ``_run2`` with k = 0, whose additions of +0.0
+        change no value but a -0.0 sum (to +0.0), left out."""
+        g0, g1, g2 = self.gains
+        p0, p1 = self.powers
+        t2 = tau * tau / 2.0
+        tg2 = tau * g2
+        z0, z1, z2 = self.z
+        for j in range(m):
+            e = z0 - (f0 + df * j)
+            v0 = z1 - g0 * e**p0 if e > 0.0 else z1 + g0 * (-e) ** p0 if e < 0.0 else z1
+            e = z1 - v0
+            v1 = z2 - g1 * e**p1 if e > 0.0 else z2 + g1 * (-e) ** p1 if e < 0.0 else z2
+            e = z2 - v1
+            z0 = z0 + tau * v0 + t2 * z2
+            z1 = z1 + tau * v1
+            z2 = z2 - tg2 if e > 0.0 else z2 + tg2 if e < 0.0 else z2 + 0.0
         self.z = [z0, z1, z2]
 
     def update(
