@@ -4,7 +4,7 @@ derivatives up to third order (Assumption 1)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 SLOW = {"ref_amplitude": math.pi / 8, "ref_frequency": math.pi / 2}  # eq. (65)
 FAST = {"ref_amplitude": math.pi / 16, "ref_frequency": 2 * math.pi}  # eq. (66)
@@ -17,18 +17,28 @@ class Reference:
 
     amplitude: float  # A [rad]
     frequency: float  # w [rad/s]
+    # w^2 and w^3, formed once (the same doubles as w * w and w**3 formed per call)
+    _w2: float = field(init=False, repr=False, compare=False)
+    _w3: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        w = self.frequency
+        object.__setattr__(self, "_w2", w * w)
+        object.__setattr__(self, "_w3", w**3)
 
     def derivatives(self, t: float) -> tuple[float, float, float, float]:
         """(x1d, x1d', x1d'', x1d''') at time t, by the product rule on a = 1 - cos(w t),
-        b = 1 - e^-t: (ab)''' = a'''b + 3a''b' + 3a'b'' + ab'''."""
+        b = 1 - e^-t: (ab)''' = a'''b + 3a''b' + 3a'b'' + ab''', with b' = b''' = e^-t and
+        b'' = -e^-t (x + y (-e) is x - y e exactly)."""
         w = self.frequency
-        c, s, e = math.cos(w * t), math.sin(w * t), math.exp(-t)
-        a0, a1, a2, a3 = 1.0 - c, w * s, w * w * c, -(w**3) * s
-        b0, b1, b2, b3 = 1.0 - e, e, -e, e
+        wt = w * t
+        c, s, e = math.cos(wt), math.sin(wt), math.exp(-t)
+        a0, a1, a2, a3 = 1.0 - c, w * s, self._w2 * c, -self._w3 * s
+        b0 = 1.0 - e
         amp = self.amplitude
         return (
             amp * a0 * b0,
-            amp * (a1 * b0 + a0 * b1),
-            amp * (a2 * b0 + 2.0 * a1 * b1 + a0 * b2),
-            amp * (a3 * b0 + 3.0 * a2 * b1 + 3.0 * a1 * b2 + a0 * b3),
+            amp * (a1 * b0 + a0 * e),
+            amp * (a2 * b0 + 2.0 * a1 * e - a0 * e),
+            amp * (a3 * b0 + 3.0 * a2 * e - 3.0 * a1 * e + a0 * e),
         )
