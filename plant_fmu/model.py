@@ -70,6 +70,13 @@ class EhssPlant:
         self._d2_pressure = p["J"] / p["D_m"] * p["d2_amplitude"]  # x3' = (D_m/J) p_L'
         self._static_friction = p["tau_c0"] + p["tau_s0"]
         self._smooth = p["c_f"] > 0.0
+        # what ``derivative`` reads, in one tuple: one attribute lookup and an unpacking per
+        # call instead of 17 lookups (the same values, so the same arithmetic)
+        self._rhs_coef = (
+            self._w_d, self._c_1, self._c_2, self._c_3, self._P_s, self._k_t, self._hyd,
+            self._D_m, self._d2_pressure, self._smooth, self._tau_c0, self._tau_s0,
+            self._inv_omega_s, self._B, self._c_f, self._inv_J, self._d1,
+        )  # fmt: skip
 
     def reset(self) -> None:
         """Return to the initial state given by theta0, omega0, p_L0."""
@@ -118,31 +125,33 @@ class EhssPlant:
         slip mode ``mode`` = +-1, its sign the mode's and exp(-mode omega/omega_s) extending
         the branch smoothly a little past omega = 0 (where the integrator locates the switch);
         or eq. (4) with tanh(c_f omega) when c_f > 0. Coefficients are precomputed in
-        ``_coefficients`` (this runs seven times per integrator step).
+        ``_coefficients`` and read as one tuple (this runs seven times per integrator step).
         """
-        s = math.sin(self._w_d * t)
-        leak = (self._c_1 * p_L + self._c_2) * p_L + self._c_3  # eq. (7)
+        (w_d, c_1, c_2, c_3, P_s, k_t, hyd, D_m, d2_pressure, smooth, tau_c0, tau_s0,
+         inv_omega_s, B, c_f, inv_J, d1) = self._rhs_coef  # fmt: skip
+        s = math.sin(w_d * t)
+        leak = (c_1 * p_L + c_2) * p_L + c_3  # eq. (7)
         if u > 0.0:
-            head = self._P_s - p_L
-            flow = self._k_t * u * math.sqrt(head) if head > 0.0 else 0.0
+            head = P_s - p_L
+            flow = k_t * u * math.sqrt(head) if head > 0.0 else 0.0
         elif u < 0.0:
-            head = self._P_s + p_L
-            flow = self._k_t * u * math.sqrt(head) if head > 0.0 else 0.0
+            head = P_s + p_L
+            flow = k_t * u * math.sqrt(head) if head > 0.0 else 0.0
         else:
             flow = 0.0
-        dp = self._hyd * (flow - leak - self._D_m * omega) + self._d2_pressure * s
-        if (p_L >= self._P_s and dp > 0.0) or (p_L <= -self._P_s and dp < 0.0):
+        dp = hyd * (flow - leak - D_m * omega) + d2_pressure * s
+        if (p_L >= P_s and dp > 0.0) or (p_L <= -P_s and dp < 0.0):
             dp = 0.0
         if mode == STICK:
             return 0.0, 0.0, dp
-        if self._smooth:
-            level = self._tau_c0 + self._tau_s0 * math.exp(-abs(omega) * self._inv_omega_s)
-            friction = self._B * omega + level * math.tanh(self._c_f * omega)
+        if smooth:
+            level = tau_c0 + tau_s0 * math.exp(-abs(omega) * inv_omega_s)
+            friction = B * omega + level * math.tanh(c_f * omega)
         else:
-            exponent = -mode * omega * self._inv_omega_s
-            level = self._tau_c0 + self._tau_s0 * math.exp(exponent if exponent < 50.0 else 50.0)
-            friction = self._B * omega + mode * level
-        return omega, (self._D_m * p_L - friction) * self._inv_J + self._d1 * s, dp
+            exponent = -mode * omega * inv_omega_s
+            level = tau_c0 + tau_s0 * math.exp(exponent if exponent < 50.0 else 50.0)
+            friction = B * omega + mode * level
+        return omega, (D_m * p_L - friction) * inv_J + d1 * s, dp
 
     def mode_at_rest(self, t: float, p_L: float) -> int:
         """At omega = 0: stick while |D_m p_L + J d1| <= tau_c0 + tau_s0, else slip its way."""
