@@ -7,7 +7,11 @@ controller FMU copies out after a step) and of the plant core step, best of ``--
 (timings per call with perf_counter); then a cProfile of one run: each module's share of the own
 time (tottime) of the two cores, and the functions that cost most, per 1 ms step.
 
-    .venv/bin/python scripts/core_profile.py [--repeat 5] [--stop 5]
+    .venv/bin/python scripts/core_profile.py [--repeat 5] [--stop 5] [--diff-substeps N]
+
+``--diff-substeps`` sets the ARC's Livne-Levant sub-steps per sample (default: the ARC's own);
+the last line is the monolithic real-time factor of the loop without the per-call timers,
+best of ``--repeat``.
 """
 
 from __future__ import annotations
@@ -33,8 +37,13 @@ def published(ctrl: ArcController) -> object:
     return ctrl.diag, ctrl.networks.squared_weights()
 
 
-def timed_run(seconds: float) -> dict[str, list[float]]:
-    plant, ctrl = EhssPlant(), ArcController(**SCENARIOS["slow"])
+def arc(overrides: dict[str, float]) -> ArcController:
+    """The ARC default on the slow scenario with the given parameter overrides."""
+    return ArcController(**(SCENARIOS["slow"] | overrides))
+
+
+def timed_run(seconds: float, overrides: dict[str, float]) -> dict[str, list[float]]:
+    plant, ctrl = EhssPlant(), arc(overrides)
     clock = time.perf_counter
     times: dict[str, list[float]] = {"arc": [], "diagnostics": [], "plant": []}
     for k in range(round(seconds / H)):
@@ -53,8 +62,21 @@ def timed_run(seconds: float) -> dict[str, list[float]]:
     return times
 
 
-def profile(seconds: float, top: int) -> None:
-    plant, ctrl = EhssPlant(), ArcController(**SCENARIOS["slow"])
+def plain_run(seconds: float, overrides: dict[str, float]) -> float:
+    """Wall time of the loop without per-call timers [s]."""
+    plant, ctrl = EhssPlant(), arc(overrides)
+    start = time.perf_counter()
+    for k in range(round(seconds / H)):
+        t = k * H
+        theta, p_L = plant.measurement(t)
+        u = ctrl.step(t, theta, p_L)
+        published(ctrl)
+        plant.step(t, H, u)
+    return time.perf_counter() - start
+
+
+def profile(seconds: float, top: int, overrides: dict[str, float]) -> None:
+    plant, ctrl = EhssPlant(), arc(overrides)
     n = round(seconds / H)
 
     def loop() -> None:
@@ -88,17 +110,23 @@ def main(argv: list[str] | None = None) -> None:
     parser = study_parser(__doc__, stop=5.0)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--top", type=int, default=12)
+    parser.add_argument("--diff-substeps", type=int, default=None)
     args = parser.parse_args(argv)
+    if args.diff_substeps is not None and args.diff_substeps < 1:
+        parser.error(f"--diff-substeps {args.diff_substeps} must be at least 1")
+    overrides = {} if args.diff_substeps is None else {"diff_substeps": args.diff_substeps}
     best: dict[str, tuple[float, float]] = {}
     for _ in range(args.repeat):
-        for part, values in timed_run(args.stop).items():
+        for part, values in timed_run(args.stop, overrides).items():
             median, mean = statistics.median(values) * 1e6, statistics.fmean(values) * 1e6
             if part not in best or median < best[part][0]:
                 best[part] = (median, mean)
     print(f"per 1 ms step, best median of {args.repeat} runs of {args.stop} s [us]:")
     for part, (median, mean) in best.items():
         print(f"  {part:12s} median {median:6.1f}  mean {mean:6.1f}")
-    profile(args.stop, args.top)
+    profile(args.stop, args.top, overrides)
+    wall = min(plain_run(args.stop, overrides) for _ in range(args.repeat))
+    print(f"monolithic RTF (no timers), best of {args.repeat}: {args.stop / wall:.2f}")
 
 
 if __name__ == "__main__":
