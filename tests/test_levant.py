@@ -163,12 +163,13 @@ def test_known_input_x3_differentiator_estimates_the_unknown_rate():
     assert plain[1] > 10.0 * worst[1]  # measured 7.1e4 rad/s3
 
 
-@pytest.mark.parametrize(("order", "line"), [(3, 1), (2, 0), (3, 0), (3, 2)])
+@pytest.mark.parametrize(("order", "line"), [(3, 1), (2, 0), (3, 0), (3, 2), (3, None), (2, None)])
 def test_unrolled_known_input_steps_match_the_generic_form(order, line):
-    """The unrolled (27)/(28) steps with a known input do the generic Livne-Levant arithmetic."""
+    """The unrolled (27)/(28) steps, with a known input or without (k ignored), do the generic
+    Livne-Levant arithmetic."""
     import random
 
-    rng = random.Random(order * 10 + line)
+    rng = random.Random(order * 10 + (line or 0))
     fast = LevantDifferentiator(levant_gains(order, 1e5), 5, known_line=line)
     generic = LevantDifferentiator(levant_gains(order, 1e5), 5, known_line=line)
     fast.update(0.1, T)
