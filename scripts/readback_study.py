@@ -10,16 +10,13 @@ per controller and predictor (``arx`` is delay_predictor = 1, ``model`` 2; ``def
     .venv/bin/python scripts/readback_study.py arc rbf_smc eso_bc pid --predictors arx model
     .venv/bin/python scripts/readback_study.py arc rbf_smc eso_bc pid  # the defaults
 
-Variants of the learned predictor and of the readback measured and not adopted (docs/hosts.md,
-"The ARC in a Jacobi host: the start"): ``--confidence C`` runs it with another threshold of its
-confidence test (``ArxPredictor.CONFIDENCE``), ``--warm-up N`` with the fixed warm-up it had in
-place of that test (the held sample for the first N samples learned, the weights' prediction
-from then on), ``--presume`` with the loop delay presumed to be one step until the readback has
-voted, and taken from its latest vote until it has decided:
+``--confidence C`` runs the learned predictor with another threshold of its confidence test
+(``ArxPredictor.CONFIDENCE``; docs/hosts.md, "The ARC in a Jacobi host: the start"):
 
     .venv/bin/python scripts/readback_study.py arc --confidence 1
-    .venv/bin/python scripts/readback_study.py arc --warm-up 20
-    .venv/bin/python scripts/readback_study.py arc --presume
+
+The fixed warm-up it replaced and the presumed delay, measured and not adopted, are options of
+this script at commit a99894f (``--warm-up 20``, ``--presume``).
 """
 
 from __future__ import annotations
@@ -30,10 +27,10 @@ from typing import NamedTuple
 from study_runner import study_parser
 
 from controller_fmu.arc import ArcController, RbfSmcController
-from controller_fmu.delay import ArxPredictor, OneStepAhead
+from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.pid import PidController
-from controller_fmu.readback import UNKNOWN, DelayDetector, ReadbackLoop
+from controller_fmu.readback import ReadbackLoop
 from controller_fmu.slaves import (
     ArcControllerSlave,
     EsoBcControllerSlave,
@@ -63,34 +60,6 @@ class Job(NamedTuple):
     order: str
     stop: float
     confidence: float | None = None
-    warm_up: int | None = None
-    presume: bool = False
-
-
-class WarmUpArx(ArxPredictor):
-    """The learned predictor with a fixed warm-up in place of its confidence test."""
-
-    CONFIDENCE = float("inf")
-
-    def __init__(self, forgetting: float, warm_up: int) -> None:
-        self.warm_up = warm_up
-        super().__init__(forgetting)
-
-    def predict(
-        self, theta: float, p_L: float, u_held: float, u_before: float, h: float
-    ) -> tuple[float, float]:
-        ahead = super().predict(theta, p_L, u_held, u_before, h)
-        return (theta, p_L) if self.learned < self.warm_up else ahead
-
-
-class PresumingDetector(DelayDetector):
-    """One step of delay presumed before the first vote, the latest vote until a decision."""
-
-    def update(self, r: float, y_prev: float, y_before: float) -> int | None:
-        delay = super().update(r, y_prev, y_before)
-        if delay is not UNKNOWN:
-            return delay
-        return 1 if self._votes == 0 else self._vote
 
 
 def predictor_of(controller: str, predictor: str) -> str:
@@ -104,12 +73,8 @@ def run_case(job: Job) -> tuple[dict[str, float], int | None]:
     """One run's metrics and the delay the readback found at its end."""
     core_class = CORES[job.controller][0]
     loop = ReadbackLoop(core_class(**SCENARIOS[job.scenario]), job.predictor)
-    if job.predictor == "arx" and job.warm_up is not None:
-        loop.arx["arx"] = WarmUpArx(0.999, job.warm_up)
     if job.predictor == "arx" and job.confidence is not None:
         loop.arx["arx"].CONFIDENCE = job.confidence
-    if job.presume:
-        loop.detector = PresumingDetector()
     record = run_closed_loop(
         EhssPlant(c_f=job.c_f), loop, job.stop, H, order=job.order, readback=True
     )
@@ -123,12 +88,7 @@ def main(argv: list[str] | None = None) -> None:
         "--predictors", nargs="+", default=["default"], choices=["default", "arx", "model"]
     )
     parser.add_argument("--confidence", type=float, help="the learned predictor's threshold")
-    parser.add_argument("--warm-up", type=int, help="a fixed warm-up in place of its test")
-    parser.add_argument(
-        "--presume", action="store_true", help="delay 1 until the readback has voted"
-    )
     args = parser.parse_args(argv)
-    variant = (args.confidence, args.warm_up, args.presume)
     print(
         "per case (slow c_f=0, slow 100, fast 0, fast 100): M_e GS / Jacobi [deg], ratio; "
         "chattering GS / Jacobi [V]; delay found GS, Jacobi"
@@ -140,7 +100,7 @@ def main(argv: list[str] | None = None) -> None:
                 if predictor == "model" and controller in ("eso_bc", "pid"):
                     continue
                 jobs = [
-                    Job(controller, predictor, s, c_f, order, args.stop, *variant)
+                    Job(controller, predictor, s, c_f, order, args.stop, args.confidence)
                     for s, c_f in CASES
                     for order in ("gs", "jacobi")
                 ]

@@ -206,13 +206,13 @@ def test_the_arc_meets_its_delay_criterion_from_the_start_on_the_smoothed_plant(
 
 
 def test_the_readback_study_runs_on_a_tiny_horizon(capsys: pytest.CaptureFixture[str]) -> None:
-    """scripts/readback_study.py end to end on 0.05 s, with the variants it measures."""
+    """scripts/readback_study.py end to end on 0.05 s, also with another confidence threshold."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
     import readback_study
 
-    readback_study.main(["pid", "--stop", "0.05", "--warm-up", "20", "--presume"])
+    readback_study.main(["pid", "--stop", "0.05"])
     readback_study.main(["eso_bc", "--stop", "0.05", "--confidence", "1"])
     out = capsys.readouterr().out
     assert out.count("delay 0, 1") == 8  # four cases each, the delay found in both orders
