@@ -62,13 +62,11 @@ import math
 import numpy as np
 
 from controller_fmu.sampled import NS_PER_S, discretise, elapsed_ns
-from controller_fmu.trajectories import Reference
+from controller_fmu.trajectories import REFERENCE_PARAMETERS, Reference
 from fmu_support.params import (
-    ANGLE,
     BULK_MODULUS,
     DISPLACEMENT,
     FLOW_GAIN,
-    FREQUENCY,
     INERTIA,
     LEAKAGE_CONSTANT,
     LEAKAGE_LINEAR,
@@ -152,15 +150,7 @@ ESO_BC_PARAMETERS: tuple[Param, ...] = (
     ),
     positive("J", "J", "kg.m2", 0.2, "load inertia, known; x3 = D_m p_L / J", **INERTIA),
     positive("u_max", "u_max", "V", 10.0, "servo-valve input limit: u is clipped to +-u_max"),
-    Param("ref_amplitude", "A", "rad", math.pi / 8, "amplitude A of x1d, eqs. (65)-(66)", **ANGLE),
-    Param(
-        "ref_frequency",
-        "w",
-        "rad/s",
-        math.pi / 2,
-        "angular frequency w of x1d, eqs. (65)-(66)",
-        **FREQUENCY,
-    ),
+    *REFERENCE_PARAMETERS,
     Param(
         "n_sub",
         "-",

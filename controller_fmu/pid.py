@@ -24,11 +24,9 @@ from __future__ import annotations
 import math
 
 from controller_fmu.sampled import NS_PER_S, elapsed_ns
-from controller_fmu.trajectories import Reference
+from controller_fmu.trajectories import REFERENCE_PARAMETERS, Reference
 from fmu_support.params import (
-    ANGLE,
     DISPLACEMENT,
-    FREQUENCY,
     INERTIA,
     Param,
     non_negative,
@@ -60,15 +58,7 @@ PID_PARAMETERS: tuple[Param, ...] = (
         **DISPLACEMENT,
     ),
     positive("J", "J", "kg.m2", 0.2, "load inertia (interface; unused by PID)", **INERTIA),
-    Param("ref_amplitude", "A", "rad", math.pi / 8, "amplitude A of x1d, eqs. (65)-(66)", **ANGLE),
-    Param(
-        "ref_frequency",
-        "w",
-        "rad/s",
-        math.pi / 2,
-        "angular frequency w of x1d, eqs. (65)-(66)",
-        **FREQUENCY,
-    ),
+    *REFERENCE_PARAMETERS,
 )
 
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from fmu_support.params import ANGLE, FREQUENCY, Param
+
 SLOW = {"ref_amplitude": math.pi / 8, "ref_frequency": math.pi / 2}  # eq. (65)
 FAST = {"ref_amplitude": math.pi / 16, "ref_frequency": 2 * math.pi}  # eq. (66)
 SCENARIOS = {"slow": SLOW, "fast": FAST}
@@ -42,3 +44,17 @@ class Reference:
             amp * (a2 * b0 + 2.0 * a1 * e - a0 * e),
             amp * (a3 * b0 + 3.0 * a2 * e - 3.0 * a1 * e + a0 * e),
         )
+
+
+# The reference's parameters of the ESO-BC and PID FMUs (the ARC's have domains of their own)
+REFERENCE_PARAMETERS: tuple[Param, ...] = (
+    Param("ref_amplitude", "A", "rad", math.pi / 8, "amplitude A of x1d, eqs. (65)-(66)", **ANGLE),
+    Param(
+        "ref_frequency",
+        "w",
+        "rad/s",
+        math.pi / 2,
+        "angular frequency w of x1d, eqs. (65)-(66)",
+        **FREQUENCY,
+    ),
+)
