@@ -287,9 +287,7 @@ def reproduce(
     if spread is not None:
         files.append(write_json(spread_doc, out / sweep_spread.SPREAD_FILE))
     spread_use = sweep_spread.use(spread_doc, meta, summaries)
-    checks = report.check_list(summaries, mains, "gs", spread_use.ranges)
-    jacobi_checks = report.check_list(summaries, mains, "jacobi", spread_use.ranges)
-    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks, spread_use.ranges)
+    checks, jacobi_checks, tables = _checks_and_tables(summaries, mains, meta, spread_use)
     files.append(write_text(tables, out / "tables.md"))
     figures = report.write_figures(outcomes, out / "figures", stop)
     files += figures
@@ -340,6 +338,19 @@ def _outcome(record: Mapping[str, Any]) -> Outcome:
     )
 
 
+def _checks_and_tables(
+    summaries: Mapping[str, Any],
+    mains: Sequence[Outcome],
+    meta: Mapping[str, Any],
+    spread_use: sweep_spread.SpreadUse,
+) -> tuple[list, list, str]:
+    """The acceptance lists of both orders and Tables 3-4, with the spread's ranges if any."""
+    checks = report.check_list(summaries, mains, "gs", spread_use.ranges)
+    jacobi_checks = report.check_list(summaries, mains, "jacobi", spread_use.ranges)
+    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks, spread_use.ranges)
+    return checks, jacobi_checks, tables
+
+
 def regenerate(out: Path, docs: Path | None = None, spread: Path | None = None) -> dict[str, Any]:
     """Rewrite ``tables.md``, ``sampling.md`` and (with ``docs``) the report from the JSON files
     a reproduction left in ``out``, without running anything; the figures are the ones in
@@ -357,12 +368,12 @@ def regenerate(out: Path, docs: Path | None = None, spread: Path | None = None) 
     mains = [_outcome(r) for r in doc["runs"]]
     files = []
     if spread is not None:
-        files.append(write_json(sweep_spread.spread_doc(Path(spread)), out / "spread.json"))
+        files.append(
+            write_json(sweep_spread.spread_doc(Path(spread)), out / sweep_spread.SPREAD_FILE)
+        )
     spread_doc = sweep_spread.read_doc(out / sweep_spread.SPREAD_FILE)
     spread_use = sweep_spread.use(spread_doc, meta, summaries)
-    checks = report.check_list(summaries, mains, "gs", spread_use.ranges)
-    jacobi_checks = report.check_list(summaries, mains, "jacobi", spread_use.ranges)
-    tables = report.tables_markdown(summaries, checks, meta, jacobi_checks, spread_use.ranges)
+    checks, jacobi_checks, tables = _checks_and_tables(summaries, mains, meta, spread_use)
     files.append(write_text(tables, out / "tables.md"))
     sampling_doc = None
     if (out / "sampling.json").is_file():
