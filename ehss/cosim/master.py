@@ -125,9 +125,9 @@ class _Instance:
         self.out_n = 0  # variables read after each step, into its slice of the shared array
         self.out_vr: Any = None
         self.out_ptr: Any = None
-        self.in_n = 0  # inputs set before each step, gathered from the shared array
+        self.in_n = 0  # inputs set before each step, from the shared array
         self.in_vr: Any = None
-        self.in_src = np.empty(0, dtype=np.intp)
+        self.in_src: np.ndarray | None = None  # where to gather them from, if not in place
         self.in_buf = np.empty(0)
         self.in_ptr: Any = None
 
@@ -473,8 +473,11 @@ def _wire(
     every read variable in the shared array ``vals``, and ``vals``.
 
     Each instance reads its connected outputs and recorded variables with one fmi2GetReal
-    straight into its contiguous slice of ``vals``, and sets its inputs with one fmi2SetReal
-    from a buffer gathered out of ``vals`` (np.take with a precomputed index).
+    straight into its contiguous slice of ``vals``, and sets its inputs with one fmi2SetReal.
+    Its inputs are ordered by where their sources sit in ``vals``: when they are one contiguous
+    run there (the usual case: a component's inputs fed by another's outputs), fmi2SetReal reads
+    them straight from ``vals``; otherwise from a buffer gathered out of it with a precomputed
+    index (``in_src``).
     """
     by_name = {inst.name: inst for inst in instances}
     wanted: dict[str, list[str]] = {inst.name: [] for inst in instances}
@@ -499,16 +502,23 @@ def _wire(
         inst.out_n = len(names)
         inst.out_vr = (c_uint * max(1, len(names)))(*[inst.real_vr(v, "record") for v in names])
         inst.out_ptr = vals[lo:].ctypes.data_as(POINTER(c_double))
-        feeds = [c for c in system.connections if c.end_element == inst.name]
+        feeds = sorted(
+            (c for c in system.connections if c.end_element == inst.name),
+            key=lambda c: index[(c.start_element, c.start_connector)],
+        )
         inst.in_n = len(feeds)
         inst.in_vr = (c_uint * max(1, len(feeds)))(
             *[inst.real_vr(c.end_connector, "connection") for c in feeds]
         )
-        inst.in_src = np.array(
-            [index[(c.start_element, c.start_connector)] for c in feeds], dtype=np.intp
-        )
-        inst.in_buf = np.zeros(len(feeds))
-        inst.in_ptr = inst.in_buf.ctypes.data_as(POINTER(c_double))
+        src = [index[(c.start_element, c.start_connector)] for c in feeds]
+        first = src[0] if src else 0
+        if src == list(range(first, first + len(src))):
+            inst.in_src, inst.in_buf = None, np.empty(0)  # one run of vals: read in place
+            inst.in_ptr = vals[first:].ctypes.data_as(POINTER(c_double))
+        else:
+            inst.in_src = np.array(src, dtype=np.intp)
+            inst.in_buf = np.zeros(len(feeds))
+            inst.in_ptr = inst.in_buf.ctypes.data_as(POINTER(c_double))
         inst.sampled = inst.name in after
 
     return index, vals
@@ -571,31 +581,56 @@ def _loop(
     disable = quiet or not sys.stderr.isatty()
     chunk = max(1, n // 500)
     gs = order == "gs"
-    take = np.take
+    take = vals.take
+    # everything a step reads of an instance, bound once
+    plan = [
+        (
+            inst,
+            inst.c,
+            inst.in_n,
+            inst.in_src,
+            inst.in_buf,
+            inst.set_real,
+            inst.in_vr,
+            inst.in_ptr,
+            inst.do_step,
+            inst.out_n if gs else 0,
+            inst.get_real,
+            inst.out_vr,
+            inst.out_ptr,
+        )
+        for inst in instances
+    ]
+    reads = [
+        (inst, inst.c, inst.get_real, inst.out_vr, inst.out_n, inst.out_ptr)
+        for inst in instances
+        if inst.out_n and not gs
+    ]
     with tqdm(
         total=n, unit="step", delay=1.0, disable=disable, file=sys.stderr, leave=False
     ) as bar:
         for k in range(n):
             t = t0 + k * h
-            for inst in instances:
-                if inst.in_n:
-                    take(vals, inst.in_src, out=inst.in_buf)
-                    status = inst.set_real(inst.c, inst.in_vr, inst.in_n, inst.in_ptr)
+            for entry in plan:
+                (inst, c, in_n, src, buf, set_real, in_vr, in_ptr, do_step, out_n, get_real,
+                 out_vr, out_ptr) = entry  # fmt: skip
+                if in_n:
+                    if src is not None:
+                        take(src, None, buf)
+                    status = set_real(c, in_vr, in_n, in_ptr)
                     if status > 1:
                         raise _StepFailure(k, inst.failure("fmi2SetReal", t, status))
-                status = inst.do_step(inst.c, t, h, 1)
+                status = do_step(c, t, h, 1)
                 if status > 1:
                     raise _StepFailure(k, inst.failure("fmi2DoStep", t, status))
-                if gs and inst.out_n:
-                    status = inst.get_real(inst.c, inst.out_vr, inst.out_n, inst.out_ptr)
+                if out_n:
+                    status = get_real(c, out_vr, out_n, out_ptr)
                     if status > 1:
                         raise _StepFailure(k, inst.failure("fmi2GetReal", t, status))
-            if not gs:
-                for inst in instances:
-                    if inst.out_n:
-                        status = inst.get_real(inst.c, inst.out_vr, inst.out_n, inst.out_ptr)
-                        if status > 1:
-                            raise _StepFailure(k, inst.failure("fmi2GetReal", t, status))
+            for inst, c, get_real, out_vr, out_n, out_ptr in reads:  # Jacobi: after every step
+                status = get_real(c, out_vr, out_n, out_ptr)
+                if status > 1:
+                    raise _StepFailure(k, inst.failure("fmi2GetReal", t, status))
             raw[k + 1] = vals
             progress[0] = k + 1
             if stop_requested[0]:
