@@ -127,6 +127,9 @@ class TableSlave(Fmi2Slave):
             v.value_reference: v.name for v in self.vars.values() if isinstance(v, Real)
         }
         self._fast_tables = (self._input_by_vr, self._real_names)
+        # the fast paths' plans for the last value references set and read (from the tables)
+        self._set_plan: tuple[list[int], tuple[tuple[str, float, float], ...]] | None = None
+        self._get_plan: tuple[list[int], Callable[[Any], tuple]] | None = None
         names = [s.name for s in self.OUTPUTS] * (2 if len(self.OUTPUTS) == 1 else 1)
         self._outputs = operator.attrgetter(*names)  # a tuple of every output's value
         self._failure: str | None = None  # why the state was lost, once a step failed
@@ -205,6 +208,7 @@ class TableSlave(Fmi2Slave):
             reason = f"unexpected {type(err).__name__}: {err}"
         self._phase = "failed"
         self._input_by_vr, self._real_names = {}, {}  # the fast paths now take the checked ones
+        self._set_plan = self._get_plan = None
         self._failure = (
             f"{self.modelName} failed in the step from t = {t0!r} s: {reason}; its state is "
             "lost (set a stored FMU state, reset or free the instance)"
@@ -359,25 +363,41 @@ class TableSlave(Fmi2Slave):
     # -- variable access ----------------------------------------------------------------------
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        # The hot path: inputs within their range (a NaN fails the comparison).
-        inputs = self._input_by_vr
+        # The hot path: inputs within their range (a NaN fails the comparison), by a plan of
+        # the last list of value references (a host sets the same inputs every step); one
+        # input without a loop (building a zip costs more than the rest of the call).
         try:
-            fast = self._phase != "terminated"
-            for vr, value in zip(vrs, values, strict=True):
-                entry = inputs.get(vr)
-                if entry is None or not entry[1] <= value <= entry[2]:
-                    fast = False
-                    break
-            if fast:
-                for vr, value in zip(vrs, values, strict=True):
-                    setattr(self, inputs[vr][0], value)
-                return
+            plan = self._set_plan
+            if plan is None or vrs != plan[0]:
+                plan = self._set_plan = self._input_plan(vrs)
+            entries = plan[1]
+            n = len(entries)
+            if self._phase != "terminated" and len(values) == n:
+                if n == 1:
+                    name, lo, hi = entries[0]
+                    value = values[0]
+                    if lo <= value <= hi:
+                        setattr(self, name, value)
+                        return
+                else:
+                    for (_, lo, hi), value in zip(entries, values, strict=False):
+                        if not lo <= value <= hi:
+                            break
+                    else:
+                        for (name, _, _), value in zip(entries, values, strict=False):
+                            setattr(self, name, value)
+                        return
         except KeyboardInterrupt:
             self._interrupted("fmi2SetReal")
             return
         except BaseException:  # noqa: S110 - the checked path below reports it
             pass
         self._guarded("fmi2SetReal", lambda: self._set(vrs, values, Real))
+
+    def _input_plan(self, vrs: list[int]) -> tuple[list[int], tuple[tuple[str, float, float], ...]]:
+        """Each input's name and bounds for these value references (KeyError unless every
+        one is an input of an instance whose state is not lost)."""
+        return list(vrs), tuple(self._input_by_vr[vr] for vr in vrs)
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         self._guarded("fmi2SetInteger", lambda: self._set(vrs, values, Integer))
@@ -407,9 +427,11 @@ class TableSlave(Fmi2Slave):
             var.setter(value)
 
     def get_real(self, vrs: list[int]) -> list[float]:
-        try:  # the hot path
-            names = self._real_names
-            return [float(getattr(self, names[vr])) for vr in vrs]
+        try:  # the hot path, by a plan of the last list of value references
+            plan = self._get_plan
+            if plan is None or vrs != plan[0]:
+                plan = self._get_plan = self._output_plan(vrs)
+            return list(map(float, plan[1](self)))
         except KeyboardInterrupt:
             self._interrupted("fmi2GetReal")
             return [math.nan] * len(vrs)
@@ -426,6 +448,16 @@ class TableSlave(Fmi2Slave):
             return out
 
         return self._guarded("fmi2GetReal", run, default=[math.nan] * len(vrs))
+
+    def _output_plan(self, vrs: list[int]) -> tuple[list[int], Callable[[Any], tuple]]:
+        """A function of the slave giving the values of these value references as a tuple
+        (KeyError unless every one is a Real variable of an instance whose state is not lost;
+        TypeError for none)."""
+        names = [self._real_names[vr] for vr in vrs]
+        if len(names) == 1:
+            one = operator.attrgetter(names[0])
+            return list(vrs), lambda slave: (one(slave),)
+        return list(vrs), operator.attrgetter(*names)
 
     def get_integer(self, vrs: list[int]) -> list[int]:
         def run() -> list[int]:
@@ -483,6 +515,7 @@ class TableSlave(Fmi2Slave):
             self._phase = saved["phase"]
             self._next_ns = saved["next_ns"]
             self._input_by_vr, self._real_names = self._fast_tables
+            self._set_plan = self._get_plan = None
             self._failure = None
 
         self._guarded("fmi2SetFMUstate", run)
