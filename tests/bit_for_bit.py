@@ -1,7 +1,9 @@
 """Bit-for-bit fingerprints of the closed loops, for exact rewrites of the cores.
 
 Each loop (``fmus/<loop>_slow.ssp``: plant + controller FMUs under the master, Gauss-Seidel,
-1 kHz, ``STOP`` s) is run and every recorded output (u, the controller's diagnostics, the plant's
+1 kHz, ``STOP`` s; the ARC's also in Jacobi order, ``<loop>_jacobi``, where its readback finds
+one step of loop delay and the learned one-step-ahead compensation runs) is run and every
+recorded output (u, the controller's diagnostics, the plant's
 outputs) is reduced to the SHA-256 of its float64 bytes; the plant core is also run on its own
 under a valve input that sweeps through saturation and stick-slip. ``tests/test_bit_for_bit.py``
 compares a run with the stored fingerprints (``tests/bit_for_bit.json``): a rewrite that is meant
@@ -26,6 +28,7 @@ import numpy as np
 
 GOLDEN = Path(__file__).with_name("bit_for_bit.json")
 LOOPS = ("arc", "rbf_smc", "eso_bc", "pid")
+JACOBI_LOOPS = ("arc",)  # stored as "<loop>_jacobi"
 STOP = 2.0  # [s]
 STEP = 1e-3  # [s]
 
@@ -35,11 +38,12 @@ def digest(values: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(values, dtype="<f8").tobytes()).hexdigest()
 
 
-def loop_fingerprint(fmus_dir: Path, loop: str) -> dict[str, str]:
+def loop_fingerprint(fmus_dir: Path, loop: str, order: str = "gs") -> dict[str, str]:
     """Every recorded column of one closed loop (and its time axis), hashed."""
     from ehss.cosim.master import simulate_ssp
 
-    result = simulate_ssp(Path(fmus_dir) / f"{loop}_slow.ssp", stop=STOP, step=STEP, quiet=True)
+    ssp = Path(fmus_dir) / f"{loop}_slow.ssp"
+    result = simulate_ssp(ssp, stop=STOP, step=STEP, order=order, quiet=True)
     if not result.complete:
         raise RuntimeError(f"{loop}: the run stopped early: {result.error}")
     return {name: digest(column) for name, column in result.columns().items()}
@@ -65,6 +69,8 @@ def plant_fingerprint() -> dict[str, str]:
 def fingerprints(fmus_dir: Path) -> dict[str, dict[str, str]]:
     """The fingerprint of every loop and of the plant core on its own."""
     out = {loop: loop_fingerprint(fmus_dir, loop) for loop in LOOPS}
+    for loop in JACOBI_LOOPS:
+        out[f"{loop}_jacobi"] = loop_fingerprint(fmus_dir, loop, "jacobi")
     out["plant"] = plant_fingerprint()
     return out
 

@@ -1,8 +1,9 @@
 """Exact rewrites of the cores keep every output bit for bit (tests/bit_for_bit.py).
 
-Each closed loop of 2 s (ARC default, RBF-SMC, ESO-BC, PID, each with the plant FMU) and the plant
-core alone are compared with fingerprints recorded from the code before the rewrite: u and every
-published output must be the same float64 bytes (no tolerance). A deliberate change of a law
+Each closed loop of 2 s (ARC default, RBF-SMC, ESO-BC, PID, each with the plant FMU; the ARC's
+also in Jacobi order, with its readback and delay compensation) and the plant core alone are
+compared with fingerprints recorded from the code before the rewrite: u and every published
+output must be the same float64 bytes (no tolerance). A deliberate change of a law
 regenerates them: ``python -m tests.bit_for_bit --write``.
 """
 
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.bit_for_bit import GOLDEN, LOOPS, loop_fingerprint, plant_fingerprint
+from tests.bit_for_bit import GOLDEN, JACOBI_LOOPS, LOOPS, loop_fingerprint, plant_fingerprint
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +38,12 @@ def _differing(found: dict[str, str], stored: dict[str, str]) -> list[str]:
 @pytest.mark.parametrize("loop", LOOPS)
 def test_closed_loop_outputs_are_bit_identical(packages: Path, golden: dict, loop: str) -> None:
     assert _differing(loop_fingerprint(packages, loop), golden[loop]) == []
+
+
+@pytest.mark.parametrize("loop", JACOBI_LOOPS)
+def test_jacobi_loop_outputs_are_bit_identical(packages: Path, golden: dict, loop: str) -> None:
+    found = loop_fingerprint(packages, loop, "jacobi")
+    assert _differing(found, golden[f"{loop}_jacobi"]) == []
 
 
 def test_plant_core_is_bit_identical(golden: dict) -> None:
