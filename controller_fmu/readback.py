@@ -54,9 +54,6 @@ class DelayDetector:
     def _tol(self, y: float) -> float:
         return self.ABS_TOL + self.tolerance * abs(y)
 
-    def _equal(self, r: float, y: float) -> bool:
-        return abs(r - y) <= self._tol(y)
-
     def _saturated(self, r: float, y: float) -> bool:
         """r is y clipped by a valve limit consistent with what was seen so far."""
         if r == 0.0 or (r > 0.0) != (y > 0.0) or abs(r) >= abs(y):
@@ -68,13 +65,16 @@ class DelayDetector:
 
     def update(self, r: float, y_prev: float, y_before: float) -> int | None:
         """The decision after the readback r at t_k, with the outputs y_k-1 and y_k-2."""
-        explains = (self._equal(r, y_prev), self._equal(r, y_before))
-        saturated = not (explains[0] or explains[1])
+        # r equal to each candidate within _tol (written out: this runs every step)
+        abs_tol, tolerance = self.ABS_TOL, self.tolerance
+        prev = abs(r - y_prev) <= abs_tol + tolerance * abs(y_prev)
+        before = abs(r - y_before) <= abs_tol + tolerance * abs(y_before)
+        saturated = not (prev or before)
         if saturated:
-            explains = (self._saturated(r, y_prev), self._saturated(r, y_before))
-        if explains[0] and explains[1]:
+            prev, before = self._saturated(r, y_prev), self._saturated(r, y_before)
+        if prev and before:
             return self.delay  # no evidence either way
-        vote = 0 if explains[0] else 1 if explains[1] else UNKNOWN
+        vote = 0 if prev else 1 if before else UNKNOWN
         if vote is not UNKNOWN:
             if not saturated:
                 self._unsaturated = max(self._unsaturated, abs(r))
