@@ -93,6 +93,7 @@ class ArcController:
         self._g2_coef = (
             self._x3_per_pa * 4.0 * p["beta_e_nom"] * p["k_t_nom"] / p["V_t_nom"]
         )  # times sqrt(P_s - tanh(c_v u) p_L)
+        self._motion_flow = self._g2_coef / p["k_t_nom"] * p["D_m"]
         self._g2_min = p["g2_floor"] * self._g2_coef * math.sqrt(p["P_s"])
         n = int(p["n_nodes"])
         amp, w = p["ref_amplitude"], p["ref_frequency"]
@@ -179,6 +180,7 @@ class ArcController:
         self._gain_S = 0.0  # forgetting means of phi^2 and phi y
         self._gain_C = 0.0
         self._p_prev = 0.0  # p_L at the previous sample
+        self._theta_prev = 0.0
         self._dx_prev = 0.0  # x3_{k-1} - x3_{k-2}
         self._b_prev = 0.0  # dt g2_nom u over the previous interval
         self._gain_intervals = 0  # intervals seen (the regression needs two)
@@ -188,8 +190,10 @@ class ArcController:
         sample (docs/deviations.md, "The ARC's plant-gain estimate").
 
         Over one interval x3_k - x3_k-1 = int (f2 + g2 u_k-1 + d2) dt of (11)-(12), with
-        g2 = rho g2_nominal(p_L, u) and u_k-1 the command held over it; the second difference
-        y_k = (x3_k - x3_k-1) - (x3_k-1 - x3_k-2) removes the slowly varying f2 + d2, so that
+        g2 = rho g2_nominal(p_L, u) and u_k-1 the command held over it. ``x3_step`` is that
+        change less f2's motion-flow part, whose integral is known from theta:
+        -(D_m/J)(4 beta_e0/V_t0) D_m (theta_k - theta_k-1) of (6), (11). The second difference
+        y_k = x3_step,k - x3_step,k-1 removes the slowly varying rest of f2 + d2, so that
         y_k = rho phi_k with phi_k = b_k - b_k-1, b_k = dt g2_nominal(p_L,k-1, u_k-1) u_k-1.
         Least squares with the forgetting of ``gain_memory`` and a prior rho0 = 1 of the weight
         of a regressor of rms ``gain_excitation`` that never decays:
@@ -238,7 +242,10 @@ class ArcController:
             omega_est, acc_est = z[1], z[2]
         v = self.diff_x3.update(x3, dt)
         x3_rate = v[1]
-        x3_step = x3 - self._x3_prev_sample  # over [t_k-1, t_k]
+        # over [t_k-1, t_k]: the change of x3 less the motion flow's, (D_m/J)(4 beta_e0/V_t0)
+        # D_m (theta_k - theta_k-1) of (6), (11)
+        x3_step = x3 - self._x3_prev_sample + self._motion_flow * (theta - self._theta_prev)
+        self._theta_prev = theta
         self._x3_prev_sample = x3
         # the velocity form of (37): the interval's change of the estimate in place of its rate
         vel_form = self._dob1_rate and dt > 0.0

@@ -386,7 +386,8 @@ PRINTED_SURFACE: dict[str, float] = {
 # its delay compensation runs beside it). Its (27) has its own Lipschitz constant: L bounds
 # theta^(4) of the motion the loop tracks, the fast reference's |x1d^(4)| <= 552 rad/s4 rounded
 # up, with one Livne-Levant step per sample. eta2 is half the reaching gain at which the
-# compensated Jacobi loop starts to chatter; phi = 0 is the printed sgn.
+# compensated Jacobi loop starts to chatter; phi = 0 is the printed sgn. It keeps the datasheet
+# g2 (gain_memory = 0): the plant-gain estimate is the ARC's, not the paper's.
 L_THETA_RBF_SMC = 1e3  # [rad/s4]
 ETA2_RBF_SMC = 2000.0  # [1/s]
 RBF_SMC: dict[str, float] = (
@@ -400,6 +401,7 @@ RBF_SMC: dict[str, float] = (
         "phi": 0.0,
         "sigma_from_model": 0,
         "diff_substeps": 1,
+        "gain_memory": 0.0,
     }
     | {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, L_THETA_RBF_SMC))}
 )
