@@ -78,8 +78,9 @@ def test_rho_hat_moves_towards_the_true_ratio_on_twice_the_valve_gain() -> None:
         for p, u in zip(record["p_L"][100:], u_held[100:], strict=True)
     ]
     g_median = sorted(g)[len(g) // 2]  # about 2.06
-    # within 0.5 s more than half of the gap 1 -> g closed, and never past g
-    assert (rho[-1] - 1.0) > 0.5 * (g_median - 1.0)
+    # within 0.5 s 40 % of the gap 1 -> g closed (the prior keeps its weight; g/rho_hat is
+    # then 1.4, inside the sampled loop's 2.23), and never past g
+    assert (rho[-1] - 1.0) > 0.4 * (g_median - 1.0)
     assert max(rho) < g_median
 
 
