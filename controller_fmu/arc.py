@@ -36,7 +36,13 @@ import copy
 import math
 import operator
 
-from controller_fmu.arc_parameters import ARC_PARAMETERS, RBF_SMC
+from controller_fmu.arc_parameters import (
+    ARC_PARAMETERS,
+    GAIN_MAX,
+    GAIN_MIN,
+    GAIN_PRIOR,
+    RBF_SMC,
+)
 from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
 from controller_fmu.levant import LevantDifferentiator
 from controller_fmu.rbf import RbfLayer, RbfLayers, RbfNetworks, halton_centres
@@ -87,6 +93,7 @@ class ArcController:
         self._g2_coef = (
             self._x3_per_pa * 4.0 * p["beta_e_nom"] * p["k_t_nom"] / p["V_t_nom"]
         )  # times sqrt(P_s - tanh(c_v u) p_L)
+        self._motion_flow = self._g2_coef / p["k_t_nom"] * p["D_m"]
         self._g2_min = p["g2_floor"] * self._g2_coef * math.sqrt(p["P_s"])
         n = int(p["n_nodes"])
         amp, w = p["ref_amplitude"], p["ref_frequency"]
@@ -114,6 +121,9 @@ class ArcController:
         self._eta1, self._eta2, self._u_max = p["eta1"], p["eta2"], p["u_max"]
         self._P_s, self._c_v, self._kappa1 = p["P_s"], p["c_v"], p["kappa1"]
         self._dob1_rate = p["dob1_rate"] >= 0.5
+        # the plant-gain ratio estimate (docs/deviations.md, "The ARC's plant-gain estimate")
+        self._gain_memory = p["gain_memory"]
+        self._gain_prior = p["gain_excitation"] ** 2  # the prior's weight, phi0^2
         substeps = int(p["diff_substeps"])
         # diff_known_input = 1: theta'' = x3 + f1_hat + (the d1 residual), the known part on
         # line 1 of (27)
@@ -158,6 +168,50 @@ class ArcController:
         self._observed = (0.0, 0.0)  # the observers' d1_hat, d2_hat at the latest sample
         # the latest step's diagnostics but the weight norms, in STEP_DIAGNOSTICS' order
         self._diag: tuple[float, ...] = (0.0,) * len(STEP_DIAGNOSTICS)
+        self._reset_gain_estimate()
+        # the command the plant held over the interval that ends at the next sample, where a
+        # delay compensation knows it and it differs from ``u`` (controller_fmu/delay.py); read
+        # by the gain estimate once, then cleared
+        self.u_interval: float | None = None
+
+    def _reset_gain_estimate(self) -> None:
+        """The gain ratio back to its prior: no interval seen yet."""
+        self.rho_hat = GAIN_PRIOR
+        self._gain_S = 0.0  # forgetting means of phi^2 and phi y
+        self._gain_C = 0.0
+        self._p_prev = 0.0  # p_L at the previous sample
+        self._theta_prev = 0.0
+        self._dx_prev = 0.0  # x3_{k-1} - x3_{k-2}
+        self._b_prev = 0.0  # dt g2_nom u over the previous interval
+        self._gain_intervals = 0  # intervals seen (the regression needs two)
+
+    def _estimate_gain(self, x3_step: float, p_prev: float, u_prev: float, dt: float) -> float:
+        """The ratio rho = g2 / g2_nominal from the interval [t_k-1, t_k] that ends at this
+        sample (docs/deviations.md, "The ARC's plant-gain estimate").
+
+        Over one interval x3_k - x3_k-1 = int (f2 + g2 u_k-1 + d2) dt of (11)-(12), with
+        g2 = rho g2_nominal(p_L, u) and u_k-1 the command held over it. ``x3_step`` is that
+        change less f2's motion-flow part, whose integral is known from theta:
+        -(D_m/J)(4 beta_e0/V_t0) D_m (theta_k - theta_k-1) of (6), (11). The second difference
+        y_k = x3_step,k - x3_step,k-1 removes the slowly varying rest of f2 + d2, so that
+        y_k = rho phi_k with phi_k = b_k - b_k-1, b_k = dt g2_nominal(p_L,k-1, u_k-1) u_k-1.
+        Least squares with the forgetting of ``gain_memory`` and a prior rho0 = 1 of the weight
+        of a regressor of rms ``gain_excitation`` that never decays:
+        rho_hat = clip((C + phi0^2) / (S + phi0^2)), S, C the forgetting means of phi^2, phi y.
+        """
+        b = dt * self.g2_nominal(p_prev, u_prev) * u_prev
+        self._gain_intervals += 1
+        if self._gain_intervals >= 2:
+            y = x3_step - self._dx_prev
+            phi = b - self._b_prev
+            a = math.exp(-dt / self._gain_memory)  # the forgetting over dt
+            self._gain_S = a * self._gain_S + (1.0 - a) * phi * phi
+            self._gain_C = a * self._gain_C + (1.0 - a) * phi * y
+            prior = self._gain_prior
+            rho = (self._gain_C + prior * GAIN_PRIOR) / (self._gain_S + prior)
+            self.rho_hat = GAIN_MIN if rho < GAIN_MIN else GAIN_MAX if rho > GAIN_MAX else rho
+        self._dx_prev, self._b_prev = x3_step, b
+        return self.rho_hat
 
     @staticmethod
     def diagnostic_names() -> tuple[str, ...]:
@@ -188,6 +242,10 @@ class ArcController:
             omega_est, acc_est = z[1], z[2]
         v = self.diff_x3.update(x3, dt)
         x3_rate = v[1]
+        # over [t_k-1, t_k]: the change of x3 less the motion flow's, (D_m/J)(4 beta_e0/V_t0)
+        # D_m (theta_k - theta_k-1) of (6), (11)
+        x3_step = x3 - self._x3_prev_sample + self._motion_flow * (theta - self._theta_prev)
+        self._theta_prev = theta
         self._x3_prev_sample = x3
         # the velocity form of (37): the interval's change of the estimate in place of its rate
         vel_form = self._dob1_rate and dt > 0.0
@@ -199,12 +257,20 @@ class ArcController:
         s = e2 + lam * e1
         # 2. shared activation vectors of the two input sets (32)
         u_prev = self.u
+        # the plant-gain ratio from the interval that ends here (u_prev held over it)
+        u_held = u_prev if self.u_interval is None else self.u_interval
+        self.u_interval = None
+        if dt > 0.0 and self._gain_memory > 0.0:
+            rho_hat = self._estimate_gain(x3_step, self._p_prev, u_held, dt)
+        else:
+            rho_hat = self.rho_hat
+        self._p_prev = p_L
         h = self.layers.activate(((theta, omega_est, x3), (theta, omega_est, x3, u_prev)))
         # 3. outputs (33), (39), (46) and observers (37)
         f1_hat, df1_hat, f2_hat, g2_net, G1_net, G2_hat = self.networks.outputs(h)
         g2_nom = self.g2_nominal(p_L, u_prev)
         # floor of Assumption 2 at the nominal g2 of p_L = 0 (g2_nom itself is 0 at p_L = P_s)
-        g2_hat = max(g2_nom + g2_net, self._g2_min)
+        g2_hat = max(rho_hat * g2_nom + g2_net, self._g2_min)
         G1_hat = G1_net if self.use_dob else 0.0
         if self.observe_for_prediction:
             r1 = acc_dob - x3 - f1_hat

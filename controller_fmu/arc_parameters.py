@@ -83,6 +83,15 @@ _ZETA = levant_gains(3, L_THETA)
 # c_f = 0 (0-4 s) from 0.013 V (10 sub-steps) to 0.006 V, that of L = 4e7 with 10.
 DIFF_SUBSTEPS = 30
 
+# The plant-gain ratio estimate (docs/deviations.md, "The ARC's plant-gain estimate"): the law
+# and the d2 observer (37) use g2_hat = rho_hat g2_nominal + g2_net, rho_hat the least-squares
+# ratio of the sampled x3's second difference to that of dt g2_nominal u. The prior rho0 = 1 is
+# the datasheet; the bounds keep rho_hat within the plant-parameter domain's gain range.
+GAIN_PRIOR = 1.0
+GAIN_MIN, GAIN_MAX = 0.25, 4.0
+GAIN_MEMORY = 5.0  # [s]
+GAIN_EXCITATION = 5.0  # [rad/s2]
+
 ARC_PARAMETERS: tuple[Param, ...] = (
     # sliding surfaces (14)-(15) and switching law (43)
     positive(
@@ -293,6 +302,21 @@ ARC_PARAMETERS: tuple[Param, ...] = (
         upper=1.0,
         lower_open=True,
     ),
+    non_negative(
+        "gain_memory",
+        "T_rho",
+        "s",
+        GAIN_MEMORY,
+        "memory (forgetting time constant) of the plant-gain ratio estimate rho_hat, g2_hat = "
+        "rho_hat g2_nominal + g2_net; 0 = no estimate (rho_hat = 1)",
+    ),
+    positive(
+        "gain_excitation",
+        "phi_0",
+        "rad/s2",
+        GAIN_EXCITATION,
+        "the prior rho_hat = 1 weighs as much as a regressor of this rms over the memory",
+    ),
     # reference (65)/(66)
     positive(
         "ref_amplitude",
@@ -362,7 +386,8 @@ PRINTED_SURFACE: dict[str, float] = {
 # its delay compensation runs beside it). Its (27) has its own Lipschitz constant: L bounds
 # theta^(4) of the motion the loop tracks, the fast reference's |x1d^(4)| <= 552 rad/s4 rounded
 # up, with one Livne-Levant step per sample. eta2 is half the reaching gain at which the
-# compensated Jacobi loop starts to chatter; phi = 0 is the printed sgn.
+# compensated Jacobi loop starts to chatter; phi = 0 is the printed sgn. It keeps the datasheet
+# g2 (gain_memory = 0): the plant-gain estimate is the ARC's, not the paper's.
 L_THETA_RBF_SMC = 1e3  # [rad/s4]
 ETA2_RBF_SMC = 2000.0  # [1/s]
 RBF_SMC: dict[str, float] = (
@@ -376,6 +401,7 @@ RBF_SMC: dict[str, float] = (
         "phi": 0.0,
         "sigma_from_model": 0,
         "diff_substeps": 1,
+        "gain_memory": 0.0,
     }
     | {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, L_THETA_RBF_SMC))}
 )

@@ -195,6 +195,8 @@ class OneStepAhead:
 
     def step(self, t: float, theta: float, p_L: float, h: float) -> float:
         """The command for [t + h, t + 2h] from the samples at t."""
+        if hasattr(self.core, "u_interval"):  # the ARC's gain estimate: held over [t - h, t]
+            self.core.u_interval = self.u_before
         self.core.step(t, theta, p_L)
         u = command_ahead(self.core, self.arx, t, theta, p_L, h, self.u_held, self.u_before)
         self.u_before, self.u_held = self.u_held, u

@@ -140,6 +140,8 @@ class ReadbackLoop:
             core.u = u_applied  # the observers advance on the command really held
             u = core.step(t, theta, p_L)
         else:  # the core advances on its own command for t (see the class docstring)
+            if hasattr(core, "u_interval"):  # the ARC's gain estimate: the command really held
+                core.u_interval = u_applied
             u = core.step(t, theta, p_L)
             held = self.detector.saturate(self.y_prev)  # held over [t, t + h]
             arx = self.arx[self.predictor]

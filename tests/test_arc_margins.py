@@ -2,7 +2,8 @@
 margins"; the 10 s and 20 s figures: scripts/arc_margins.py): the sampled loop's plant-gain range,
 a plant of twice the bulk modulus, one sample of loop delay with the learned predictor, and
 theta and p_L noise together. Each check is also run on the previous gains (lambda = 1000,
-phi = eta1 / eta2, L_theta = 6e7), which fail it, so that it can fail."""
+phi = eta1 / eta2, L_theta = 6e7, the datasheet g2 without the plant-gain estimate), which fail
+it, so that it can fail."""
 
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ import arc_margins  # noqa: E402
 import arc_noise_paths  # noqa: E402
 from arc_margins import effective_reaching_gain, sampled_gain_range  # noqa: E402
 
-PREVIOUS = {"lam": 1000.0, "phi": 4.0} | {
+PREVIOUS = {"lam": 1000.0, "phi": 4.0, "gain_memory": 0.0} | {
     f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, 6e7))
 }
 CHATTER_LIMIT_V = 0.02
@@ -129,6 +130,6 @@ def test_the_study_scripts_run_on_a_tiny_horizon(capsys, tmp_path: Path) -> None
     arc_adaptation.main(["--stop", "0.05", "--factors", "2", "--jobs", "1", "--png", str(png)])
     out = capsys.readouterr().out
     assert "stable plant-gain factors" in out and "slow c_f=100" in out
-    assert "k_t x2, gamma_g2 0.1 (default)" in out and png.stat().st_size > 0
+    assert "k_t x2, estimate, gamma_g2 0.1 (default)" in out and png.stat().st_size > 0
     arc_noise_paths.main(["--stop", "0.05"])
     assert "d1_rate" in capsys.readouterr().out

@@ -18,7 +18,7 @@ STOP = "0.05"  # s: 50 steps at 1 ms
 CASES: dict[str, tuple[list[str], str]] = {
     "arc_adaptation.py": (
         ["--stop", STOP, "--factors", "1", "--jobs", "1"],
-        r"k_t x1, gamma_g2 [\d.]+ \(default\) +g2_hat/g2 [\d.]+ -> [\d.]+",
+        r"k_t x1, estimate, gamma_g2 [\d.]+ \(default\) +g2_hat/g2 [\d.]+ -> [\d.]+",
     ),
     "arc_margins.py": (
         ["--stop", STOP, "--stop-nominal", STOP, "--factors", "1.5", "--jobs", "2"],
