@@ -19,11 +19,14 @@ Each criterion runs the plant core and a controller core in the plain closed loo
   margins) and the chattering index <= 0.02 V. The ARC must hold wherever the ESO-BC does;
 - analysis: the stable plant-gain range of the sampled loop with exact states
   (``sampled_gain_range``);
+- draws (only when asked for): the delay criterion on 17 plants within 2 % of Table 1's k_t
+  (with ``--stop 3``: the slow true-friction start is a draw over them);
 - frontier (only when asked for): the short probes of the frontier tables (``frontier``).
 
     .venv/bin/python scripts/arc_margins.py                       # every criterion, the default
     .venv/bin/python scripts/arc_margins.py --only analysis delay --set lam=500
     .venv/bin/python scripts/arc_margins.py --only gain --factors 1 2 --stop 4
+    .venv/bin/python scripts/arc_margins.py --only draws --stop 3
     .venv/bin/python scripts/arc_margins.py --only frontier --set lam=500 --l-theta 6e7
 """
 
@@ -210,6 +213,41 @@ def delay(args: argparse.Namespace, gains: tuple) -> None:
         print(f"  {_label(s, c_f):<14} " + " | ".join(cells))
 
 
+# k_t factors of the near-nominal plants of the delay ensemble: within 2 % of Table 1
+DRAW_FACTORS = tuple(0.98 + 0.0025 * i for i in range(17))
+K_T = _PLANT_DEFAULTS["k_t"]
+
+
+def delay_draws(args: argparse.Namespace, gains: tuple) -> None:
+    """The delay criterion over near-nominal plants (k_t x 0.98-1.02, 17 plants): where a case's
+    maximum is a break-away from stiction, its Jacobi / Gauss-Seidel ratio is a draw over them."""
+    jobs = {
+        (s, c_f, f, order): Run(
+            "ARC", s, c_f, args.stop, order, int(order == "jacobi"), (("k_t", K_T * f),), gains
+        )
+        for s, c_f in CASES
+        for f in DRAW_FACTORS
+        for order in ("gs", "jacobi")
+    }
+    res = run_all(list(jobs.values()), args.jobs)
+    print(
+        f"\ndelay draws: Jacobi (learned predictor) / Gauss-Seidel M_e on {len(DRAW_FACTORS)} "
+        f"plants k_t x {DRAW_FACTORS[0]:g}-{DRAW_FACTORS[-1]:g}, 0-{args.stop:g} s "
+        f"(limit {DELAY_RATIO})"
+    )
+    for s, c_f in CASES:
+        ratios = [
+            res[jobs[s, c_f, f, "jacobi"]][0] / res[jobs[s, c_f, f, "gs"]][0] for f in DRAW_FACTORS
+        ]
+        chatter = max(res[jobs[s, c_f, f, "jacobi"]][1] for f in DRAW_FACTORS)
+        above = sum(r > DELAY_RATIO for r in ratios)
+        print(
+            f"  {_label(s, c_f):<14} ratio {min(ratios):.2f}-{max(ratios):.2f}, median "
+            f"{float(np.median(ratios)):.2f}, above {DELAY_RATIO}: {above} of {len(ratios)}; "
+            f"chattering up to {chatter:.4f} V"
+        )
+
+
 def noise(args: argparse.Namespace, gains: tuple) -> None:
     plant = tuple(NOISE.items())
     jobs = [Run("ARC", s, c_f, args.stop, gains=gains) for s, c_f in CASES]
@@ -360,6 +398,7 @@ SECTIONS = {
     "analysis": analysis,
     "nominal": nominal,
     "delay": delay,
+    "draws": delay_draws,
     "noise": noise,
     "gain": gain,
     "frontier": frontier,
@@ -372,7 +411,7 @@ def main(argv: list[str] | None = None) -> None:
         "--only",
         nargs="+",
         choices=list(SECTIONS),
-        default=[name for name in SECTIONS if name != "frontier"],
+        default=[name for name in SECTIONS if name not in ("frontier", "draws")],
     )
     parser.add_argument("--stop-nominal", type=float, default=20.0, help="nominal [s] (20)")
     parser.add_argument("--factors", type=float, nargs="+", default=list(FACTORS))
