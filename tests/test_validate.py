@@ -156,9 +156,20 @@ PLANT_TABLE_1 = ("J", "B", "D_m", "beta_e", "k_t", "tau_c0", "tau_s0", "omega_s"
 ARC_GAINS = ("lam", "k", "eta1", "eta2")
 
 
+# omega_s + 1 % moves theta by 0.44 of the band: the reference input's break-away at t = 0.16 s
+# makes the plant's rel_tol/10 spread 5e-6 rad (docs/hosts.md, "The default band")
+_OMEGA_S = pytest.mark.xfail(
+    strict=True, reason="omega_s + 1 %: 0.44 of the band (the reference input's break-away)"
+)
+
+
 @pytest.mark.parametrize(
     ("model", "parameter"),
-    [("EhssPlant", p) for p in PLANT_TABLE_1] + [("ArcController", p) for p in ARC_GAINS],
+    [
+        pytest.param("EhssPlant", p, marks=_OMEGA_S) if p == "omega_s" else ("EhssPlant", p)
+        for p in PLANT_TABLE_1
+    ]
+    + [("ArcController", p) for p in ARC_GAINS],
 )
 def test_a_one_percent_parameter_change_fails_the_default_band(
     model: str, parameter: str, fmu_dir: Path, capsys: pytest.CaptureFixture[str]
@@ -355,14 +366,14 @@ def test_tube_keeps_the_cross_tool_criterion() -> None:
 def test_per_variable_tolerances_override_the_default(
     fmu_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """B + 1 %: omega leaves its default band (1e-4 rad/s) by 2e-3 rad/s; a wider atol for
+    """B + 1 %: omega leaves its default band (0.017 rad/s) by 0.18 rad/s; a wider atol for
     omega alone lets omega pass while theta still fails; one atol for all passes them all."""
     fmu = str(fmu_dir / "EhssPlant.fmu")
     sv = ["--start-values", "B", "90.9"]
-    assert main(["validate", fmu, *sv, "--atol", "omega=0.01"]) == 1
+    assert main(["validate", fmu, *sv, "--atol", "omega=1"]) == 1
     out = capsys.readouterr().out
     assert "pass  omega:" in out and "FAIL  theta:" in out
-    assert main(["validate", fmu, *sv, "--atol", "1e5"]) == 0  # p_L's error is 8e3 Pa
+    assert main(["validate", fmu, *sv, "--atol", "1e6"]) == 0  # p_L's error is 5.2e5 Pa
     capsys.readouterr()
 
 
