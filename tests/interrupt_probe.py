@@ -64,6 +64,9 @@ def main(path: str, trials: int, seed: int) -> dict[str, int]:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGALRM, alarm)
+    # Ctrl-C live, as in a terminal: a background job of a non-interactive shell starts with
+    # SIGINT ignored, and then PyErr_SetInterrupt, which passes the interrupt on, does nothing
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     model = path.rsplit("/", 1)[-1].removesuffix(".fmu")
     fmu, saved, expected, duration, outputs = prepare(path, model)
     for _ in range(trials):
