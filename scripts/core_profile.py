@@ -8,8 +8,10 @@ controller FMU copies out after a step) and of the plant core step, best of ``--
 time (tottime) of the two cores, and the functions that cost most, per 1 ms step.
 
     .venv/bin/python scripts/core_profile.py [--repeat 5] [--stop 5] [--diff-substeps N]
+        [--set NAME=VALUE ...]
 
-``--diff-substeps`` sets the ARC's Livne-Levant sub-steps per sample (default: the ARC's own);
+``--diff-substeps`` sets the ARC's Livne-Levant sub-steps per sample (default: the ARC's own),
+``--set`` any other ARC parameter (``--set gain_memory=0``: without the plant-gain estimate);
 the last line is the monolithic real-time factor of the loop without the per-call timers,
 best of ``--repeat``.
 """
@@ -22,7 +24,7 @@ import statistics
 import time
 from collections import defaultdict
 
-from study_runner import study_parser
+from study_runner import assignments, study_parser
 
 from controller_fmu.arc import ArcController
 from controller_fmu.trajectories import SCENARIOS
@@ -111,10 +113,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--top", type=int, default=12)
     parser.add_argument("--diff-substeps", type=int, default=None)
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="an ARC parameter"
+    )
     args = parser.parse_args(argv)
     if args.diff_substeps is not None and args.diff_substeps < 1:
         parser.error(f"--diff-substeps {args.diff_substeps} must be at least 1")
-    overrides = {} if args.diff_substeps is None else {"diff_substeps": args.diff_substeps}
+    substeps = {} if args.diff_substeps is None else {"diff_substeps": args.diff_substeps}
+    overrides = assignments(parser, "--set", args.set, arc, substeps)
     best: dict[str, tuple[float, float]] = {}
     for _ in range(args.repeat):
         for part, values in timed_run(args.stop, overrides).items():
