@@ -183,7 +183,7 @@ class ArcController:
         self._theta_prev = 0.0
         self._dx_prev = 0.0  # x3_{k-1} - x3_{k-2}
         self._b_prev = 0.0  # dt g2_nom u over the previous interval
-        self._gain_intervals = 0  # intervals seen (the regression needs two)
+        self._gain_primed = False  # an interval seen: the next one forms a second difference
 
     def _estimate_gain(self, x3_step: float, p_prev: float, u_prev: float, dt: float) -> float:
         """The ratio rho = g2 / g2_nominal from the interval [t_k-1, t_k] that ends at this
@@ -200,8 +200,7 @@ class ArcController:
         rho_hat = clip((C + phi0^2) / (S + phi0^2)), S, C the forgetting means of phi^2, phi y.
         """
         b = dt * self.g2_nominal(p_prev, u_prev) * u_prev
-        self._gain_intervals += 1
-        if self._gain_intervals >= 2:
+        if self._gain_primed:
             y = x3_step - self._dx_prev
             phi = b - self._b_prev
             a = math.exp(-dt / self._gain_memory)  # the forgetting over dt
@@ -210,6 +209,7 @@ class ArcController:
             prior = self._gain_prior
             rho = (self._gain_C + prior * GAIN_PRIOR) / (self._gain_S + prior)
             self.rho_hat = GAIN_MIN if rho < GAIN_MIN else GAIN_MAX if rho > GAIN_MAX else rho
+        self._gain_primed = True
         self._dx_prev, self._b_prev = x3_step, b
         return self.rho_hat
 
