@@ -20,6 +20,7 @@ from fmpy import read_model_description
 
 from ehss.cli import main
 from ehss.components.build import FMUS
+from ehss.components.catalogue import CONTROLLERS, PLANT
 from ehss.components.reference import REFERENCE_DIR
 from ehss.cosim.validate import (
     FALLBACK_BAND,
@@ -107,15 +108,17 @@ def test_reference_files_follow_the_cross_check_format_and_are_shipped(
 
 
 def test_references_are_the_recorded_closed_loop() -> None:
-    """The ARC loop's u drives the plant and its theta, p_L drive the controller: each FMU
-    alone repeats the loop (the controller's u of doStep(t_k) is recorded at t_k+1 by fmpy)."""
+    """The plant's reference loop (the RBF-SMC's) gives the plant its u and that controller its
+    theta, p_L: each FMU alone repeats the loop (the controller's u of doStep(t_k) is recorded
+    at t_k+1 by fmpy)."""
+    driver = next(c for c in CONTROLLERS if c.reference_loop == PLANT.reference_loop)
     plant_in = read_csv(REFERENCE_DIR / "EhssPlant_in.csv")
     plant_ref = read_csv(REFERENCE_DIR / "EhssPlant_ref.csv")
-    arc_in = read_csv(REFERENCE_DIR / "ArcController_in.csv")
-    arc_ref = read_csv(REFERENCE_DIR / "ArcController_ref.csv")
-    assert np.max(np.abs(arc_ref["u"][1:] - plant_in["u"])) < 1e-10
-    assert np.max(np.abs(plant_ref["theta"][:-1] - arc_in["theta"])) < 1e-10
-    assert np.max(np.abs(arc_in["theta"])) > 0.5  # a real trajectory (slow: up to pi/4)
+    ctrl_in = read_csv(REFERENCE_DIR / f"{driver.model_identifier}_in.csv")
+    ctrl_ref = read_csv(REFERENCE_DIR / f"{driver.model_identifier}_ref.csv")
+    assert np.max(np.abs(ctrl_ref["u"][1:] - plant_in["u"])) < 1e-10
+    assert np.max(np.abs(plant_ref["theta"][:-1] - ctrl_in["theta"])) < 1e-10
+    assert np.max(np.abs(ctrl_in["theta"])) > 0.5  # a real trajectory (slow: up to pi/4)
 
 
 def test_bad_validate_input_exits_2_with_one_line(
@@ -156,20 +159,9 @@ PLANT_TABLE_1 = ("J", "B", "D_m", "beta_e", "k_t", "tau_c0", "tau_s0", "omega_s"
 ARC_GAINS = ("lam", "k", "eta1", "eta2")
 
 
-# omega_s + 1 % moves theta by 0.44 of the band: the reference input's break-away at t = 0.16 s
-# makes the plant's rel_tol/10 spread 5e-6 rad (docs/hosts.md, "The default band")
-_OMEGA_S = pytest.mark.xfail(
-    strict=True, reason="omega_s + 1 %: 0.44 of the band (the reference input's break-away)"
-)
-
-
 @pytest.mark.parametrize(
     ("model", "parameter"),
-    [
-        pytest.param("EhssPlant", p, marks=_OMEGA_S) if p == "omega_s" else ("EhssPlant", p)
-        for p in PLANT_TABLE_1
-    ]
-    + [("ArcController", p) for p in ARC_GAINS],
+    [("EhssPlant", p) for p in PLANT_TABLE_1] + [("ArcController", p) for p in ARC_GAINS],
 )
 def test_a_one_percent_parameter_change_fails_the_default_band(
     model: str, parameter: str, fmu_dir: Path, capsys: pytest.CaptureFixture[str]

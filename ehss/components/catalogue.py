@@ -54,7 +54,10 @@ PLANT = Model(
     packages=PLANT_PACKAGES,
     label="EHSS plant",
     short="plant",
-    reference_loop="arc_slow",  # the plant driven by the proposed controller's command
+    # the plant driven by the RBF-SMC loop's command: of the four loops' commands, the one on
+    # which the plant's legitimate spread is smallest and a 1 % change of every Table 1
+    # parameter leaves the default band farthest (docs/hosts.md, "The plant's reference input")
+    reference_loop="rbf_smc_slow",
 )
 
 # in the paper's order (Tables 3-4)

@@ -6,8 +6,8 @@
 ``ehss build`` copies them into each FMU under ``documentation/reference/`` (``ship``) and
 beside it. ``ehss reference --update`` regenerates them from built FMUs (``generate``):
 
-1. a closed loop is recorded: our master, Gauss-Seidel, runs ``<controller>_slow.ssp`` (the
-   plant's inputs come from the ARC loop) for ``STOP`` seconds;
+1. a closed loop is recorded: our master, Gauss-Seidel, runs the FMU's ``reference_loop``
+   (``<controller>_slow.ssp``; the plant's is the RBF-SMC loop) for ``STOP`` seconds;
 2. its signals become the inputs: the plant gets the loop's u, a controller its loop's theta
    and p_L (``<Model>_in.csv``);
 3. each FMU alone, at its default start values, is simulated on those inputs with
