@@ -6,7 +6,9 @@ process. The SSPs are the ones ``ehss build`` makes, from FMUs built from this t
 
 from __future__ import annotations
 
+import os
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -93,6 +95,19 @@ def test_ecos_makes_every_step_of_a_run_whose_last_step_its_time_sum_would_drop(
     (n + 1/2) h and gets the 50 that our master makes."""
     run = _run_or_skip("ecos", ssps["slow"], "slow", stop=0.05)
     assert len(run.time) == 50
+
+
+@pytest.mark.parametrize("host", ["ecos", "ecospy"])
+def test_an_ecos_run_leaves_no_ssp_extraction_behind(
+    host: str, ssps: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """ecos leaves $TMPDIR/ecos_ssp_<uuid> after every run; ours are made in a folder of their
+    own and removed with it."""
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # tempfile reads TMPDIR again
+    _run_or_skip(host, ssps["slow"], "slow", stop=0.02)
+    assert not list(tmp_path.glob(f"{hosts.ECOS_TEMPORARIES}*"))
+    assert os.environ["TMPDIR"] == str(tmp_path)
 
 
 def test_ecos_without_the_libpython_preload_does_nothing_and_says_so(

@@ -31,7 +31,8 @@ import sysconfig
 import tempfile
 import time
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -292,6 +293,27 @@ def proxyfmu_ssp(ssp: Path, dest: Path) -> Path:
     return Path(dest)
 
 
+# ecos 0.7.2 extracts an SSP into $TMPDIR/ecos_ssp_<uuid> and leaves it there after the run (after
+# the CLI exits 0 and after ecospy's free alike): 1.4 MB per run of our packages. Every ecos run of
+# ours gets a TMPDIR of its own, inside the run's temporary folder, removed with it.
+ECOS_TEMPORARIES = "ecos_ssp_"
+
+
+@contextmanager
+def _tmpdir_in(folder: str) -> Iterator[None]:
+    """TMPDIR set to ``folder`` in this process while the block runs (ecospy's engine reads it
+    when it loads an SSP), then restored."""
+    before = os.environ.get("TMPDIR")
+    os.environ["TMPDIR"] = folder
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["TMPDIR"]
+        else:
+            os.environ["TMPDIR"] = before
+
+
 def run_ecos(
     ssp: Path,
     stop: float,
@@ -310,6 +332,7 @@ def run_ecos(
     _check_platform(host)
     env = ecos_environment()
     with tempfile.TemporaryDirectory(prefix="ehss_ecos_") as work:
+        env["TMPDIR"] = work  # where ecos leaves its SSP extraction (ECOS_TEMPORARIES)
         if proxied:
             ssp = proxyfmu_ssp(Path(ssp), Path(work) / "proxied.ssp")
         # ecos accumulates t += h and steps while t + h <= stopTime, so the roundoff of the sum
@@ -381,18 +404,20 @@ def run_ecospy(ssp: Path, stop: float, parameter_set: str, step: float = STEP) -
     ids = [name.replace(".", "::") for name in RECORD]
     wall = time.perf_counter()
     EcosLib.set_log_level("warn")
-    sim = EcosSimulation(ssp_path=str(Path(ssp).resolve()), step_size=step)
-    try:
-        if not sim.init(parameter_set=parameter_set):
-            raise HostError(f"ecospy: init failed: {EcosLib.get_last_error()}")
-        values = np.empty((n + 1, len(ids)))
-        values[0] = [sim.get_real(i) for i in ids]
-        for k in range(1, n + 1):
-            sim.step()
-            values[k] = [sim.get_real(i) for i in ids]
-        sim.terminate()
-    finally:
-        sim.free()
+    with tempfile.TemporaryDirectory(prefix="ehss_ecospy_") as work:
+        with _tmpdir_in(work):  # where ecos leaves its SSP extraction (ECOS_TEMPORARIES)
+            sim = EcosSimulation(ssp_path=str(Path(ssp).resolve()), step_size=step)
+        try:
+            if not sim.init(parameter_set=parameter_set):
+                raise HostError(f"ecospy: init failed: {EcosLib.get_last_error()}")
+            values = np.empty((n + 1, len(ids)))
+            values[0] = [sim.get_real(i) for i in ids]
+            for k in range(1, n + 1):
+                sim.step()
+                values[k] = [sim.get_real(i) for i in ids]
+            sim.terminate()
+        finally:
+            sim.free()
     wall = time.perf_counter() - wall
     samples = {name: values[:, j] for j, name in enumerate(RECORD)}
     return HostRun(
