@@ -81,6 +81,13 @@ class ArcController:
     """The ARC core (Section 3); ``use_dob = 0`` is the RBF-SMC of Section 5.1 item 2."""
 
     _base: dict[str, float] = {}
+    # At one step of loop delay (the compensation of controller_fmu/delay.py runs) the law takes
+    # the plant's nominal gain g2 of (12) as this factor times Table 2's. Where the one-step
+    # prediction misses (the first samples of a break-away from stiction), the loop runs as the
+    # delayed loop without compensation, whose per-sample loop gain g = g2 / g2_hat is stable
+    # only below 0.89 (`scripts/arc_margins.py --only analysis`); 1.2 keeps g = 0.83 there on
+    # the nominal plant (docs/deviations.md, "The ARC in Jacobi hosts").
+    DELAY_GAIN_MARGIN = 1.2
 
     def __init__(self, **overrides: float) -> None:
         self.params = resolve(ARC_PARAMETERS, self._base | overrides, "ARC controller")
@@ -95,6 +102,7 @@ class ArcController:
         )  # times sqrt(P_s - tanh(c_v u) p_L)
         self._motion_flow = self._g2_coef / p["k_t_nom"] * p["D_m"]
         self._g2_min = p["g2_floor"] * self._g2_coef * math.sqrt(p["P_s"])
+        self._g2_coef_nominal, self._g2_min_nominal = self._g2_coef, self._g2_min
         n = int(p["n_nodes"])
         amp, w = p["ref_amplitude"], p["ref_frequency"]
         x3_range = self._x3_per_pa * p["P_s"]  # |x3| <= D_m P_s / J, Assumption 2
@@ -371,6 +379,14 @@ class ArcController:
         theta_ahead = theta + h * omega_est + h * h / 2.0 * acc + h**3 / 6.0 * x3_rate
         return theta_ahead, p_L + h * x3_rate / self._x3_per_pa
 
+    def use_delay_margin(self, on: bool) -> None:
+        """The nominal g2 of the law, of the d2 observer and of the gain estimate's regressor
+        times ``DELAY_GAIN_MARGIN`` (on: one step of loop delay is compensated) or as Table 2
+        gives it (off)."""
+        c = self.DELAY_GAIN_MARGIN if on else 1.0
+        self._g2_coef = self._g2_coef_nominal * c
+        self._g2_min = self._g2_min_nominal * c
+
     def copy_for_prediction(self) -> ArcController:
         """A deep copy that shares what a step never changes or overwrites before reading: the
         parameters, the reference and the RBF layers (centres, widths; their activation buffers
@@ -404,6 +420,7 @@ class RbfSmcController(ArcController):
     """Section 5.1 item 2: the ARC core without the observers (37) and G1, eta_1 = 1500."""
 
     _base = RBF_SMC
+    DELAY_GAIN_MARGIN = 1.0  # its Jacobi figures are those of Table 2's g2 (docs/hosts.md)
 
 
 def rbf_smc_controller(**overrides: float) -> ArcController:

@@ -190,6 +190,8 @@ class OneStepAhead:
     def __init__(self, core: Any, predictor: str = "arx", forgetting: float = 0.999) -> None:
         self.core = core
         self.arx = make_predictor(core, predictor, forgetting)
+        if hasattr(core, "use_delay_margin"):  # the ARC's law at one step of loop delay
+            core.use_delay_margin(True)
         self.u_held = 0.0  # the command output at the previous step: held over [t, t + h]
         self.u_before = 0.0  # the one before: held over [t - h, t]
 

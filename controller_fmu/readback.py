@@ -121,6 +121,7 @@ class ReadbackLoop:
         }
         self.y_prev = 0.0  # the output of the previous step (the FMU's initial output: 0)
         self.y_before = 0.0  # the one before
+        self.compensating = False  # the command is computed one step ahead (delay 1, fallback)
 
     @property
     def delay(self) -> int | None:
@@ -131,6 +132,10 @@ class ReadbackLoop:
         """The command output at t from the samples at t and the readback at t."""
         core = self.core
         delay = self.detector.update(u_applied, self.y_prev, self.y_before)
+        compensating = delay == 1 or (delay is UNKNOWN and self.fallback is not None)
+        if compensating != self.compensating and hasattr(core, "use_delay_margin"):
+            core.use_delay_margin(compensating)  # the ARC's law at one step of loop delay
+        self.compensating = compensating
         if delay is UNKNOWN:
             u = core.step(t, theta, p_L)
             if self.fallback is not None:  # as without a readback: the own outputs as held

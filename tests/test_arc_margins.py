@@ -81,13 +81,12 @@ def test_twice_the_bulk_modulus_does_not_make_the_default_chatter() -> None:
     assert old["chattering_v"] > CHATTER_LIMIT_V
 
 
-# Jacobi / Gauss-Seidel M_e with the learned predictor: the criterion's 1.5 (measured over 0-3 s:
-# 0.95 on c_f = 100; on c_f = 0 1.07 past its start, 2.12 over the whole run, whose maximum is the
-# first break-away from stiction and a draw over plants within 1 % of Table 1:
-# docs/deviations.md, "The ARC in Jacobi hosts")
+# Jacobi / Gauss-Seidel M_e with the learned predictor and the delay margin, over 0-3 s with the
+# start: the criterion's 1.5 (measured 1.23 on c_f = 0, 1.09 on c_f = 100; without the margin the
+# slow true-friction start reaches 2.12, its first break-aways from stiction; over 77 plants
+# within 2 % of Table 1 none above 1.5 with it, about half without: docs/deviations.md, "The ARC
+# in Jacobi hosts")
 DELAY_RATIO = 1.5
-START = 0.5  # s: the first break-aways from stiction of the slow start
-DELAY_WINDOW = {100.0: 0.0, 0.0: START}
 
 
 @pytest.mark.parametrize("c_f", [0.0, 100.0])
@@ -95,23 +94,22 @@ def test_one_sample_of_delay_with_the_learned_predictor_keeps_the_gauss_seidel_e
     c_f: float,
 ) -> None:
     """Jacobi order with delay_compensation = 1: M_e within 1.5 times the Gauss-Seidel figure
-    and no chattering (on c_f = 0 past the start; the start: the next test)."""
-    after = DELAY_WINDOW[c_f]
-    gs = run({}, {}, "gs", c_f, DELAY_STOP, after)
-    jacobi = run({}, {}, "jacobi", c_f, DELAY_STOP, after)
+    and no chattering, the start from rest included."""
+    gs = run({}, {}, "gs", c_f, DELAY_STOP)
+    jacobi = run({}, {}, "jacobi", c_f, DELAY_STOP)
     assert jacobi["max_deg"] <= DELAY_RATIO * gs["max_deg"]
     assert jacobi["chattering_v"] <= CHATTER_LIMIT_V
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the slow true-friction start in Jacobi order: the first break-aways from stiction "
-    "(docs/deviations.md, 'The ARC in Jacobi hosts')",
-)
-def test_the_slow_true_friction_start_in_jacobi_order_keeps_the_gauss_seidel_error() -> None:
-    """The delay criterion over the whole run on c_f = 0, the start included: missed (2.12)."""
-    gs, jacobi = run({}, {}, "gs", 0.0, DELAY_STOP), run({}, {}, "jacobi", 0.0, DELAY_STOP)
-    assert jacobi["max_deg"] <= DELAY_RATIO * gs["max_deg"]
+def test_without_the_delay_margin_the_slow_true_friction_start_loses_the_criterion(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The law's nominal g2 as Table 2 gives it at one step of loop delay: the first
+    break-aways from stiction of the slow start take M_e beyond 1.5 times Gauss-Seidel's."""
+    gs = run({}, {}, "gs", 0.0, DELAY_STOP)
+    monkeypatch.setattr(ArcController, "DELAY_GAIN_MARGIN", 1.0)
+    jacobi = run({}, {}, "jacobi", 0.0, DELAY_STOP)
+    assert jacobi["max_deg"] > DELAY_RATIO * gs["max_deg"]
 
 
 @pytest.mark.parametrize("c_f", [0.0, 100.0])
