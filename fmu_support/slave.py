@@ -32,6 +32,11 @@ _NS = 1_000_000_000
 # The log category of the message that tells the status shim to raise a KeyboardInterrupt that
 # the slave caught again in the host, once the call has returned (fmu_support/status_shim.c).
 INTERRUPT_CATEGORY = "ehssKeyboardInterrupt"
+# The log category of the message in which a new slave names itself (its id(), CPython's address
+# of the object) to the status shim, which then calls set_real, get_real and do_step itself
+# instead of through pythonfmu's generic call path (fmu_support/direct_path.c). The shim keeps
+# the message from the host.
+DIRECT_PATH_CATEGORY = "ehssDirectPath"
 
 
 @dataclass(frozen=True)
@@ -138,6 +143,7 @@ class TableSlave(Fmi2Slave):
         self._next_ns: int | None = None
         self._stop_ns: int | None = None  # a defined stopTime: no step may end after it
         self.core: Any = None
+        self.log(str(id(self)), Fmi2Status.ok, DIRECT_PATH_CATEGORY)
 
     @property
     def current_time(self) -> float:

@@ -25,6 +25,7 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -33,6 +34,7 @@
 #include <strings.h>
 #include <sys/stat.h>
 
+#include "direct_path.h"
 #include "fmi2FunctionTypes.h"
 #include "shim_checks.h"
 
@@ -50,6 +52,11 @@ typedef struct {
     char *name;
     fmi2CallbackFunctions host;           /* the host's callbacks */
     fmi2CallbackFunctions to_pythonfmu;   /* ours, handed to pythonfmu */
+    DirectSlave direct;                   /* the direct path, once the slave named itself */
+    int direct_stepped;                   /* a step ran on the direct path: the two below
+                                             answer fmi2GetRealStatus / fmi2GetBooleanStatus */
+    fmi2Real last_successful_time;        /* as pythonfmu keeps them (NaN before a step) */
+    int wants_to_terminate;
 } Instance;
 
 static void vlog_to(const fmi2CallbackFunctions *cb, fmi2String name, fmi2Status status,
@@ -95,6 +102,9 @@ static void pass_on_interrupt(void) {
     if (set_interrupt != NULL) set_interrupt();
 }
 
+static void *load_real(void);
+static void attach_direct(Instance *inst, const char *text);
+
 static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                        fmi2String category, fmi2String message, ...) {
     Instance *inst = (Instance *)env;
@@ -103,6 +113,10 @@ static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status
     va_start(args, message);
     vsnprintf(text, sizeof text, message ? message : "", args);
     va_end(args);
+    if (category != NULL && strcmp(category, DIRECT_PATH_CATEGORY) == 0) {
+        if (inst != NULL) attach_direct(inst, text); /* the shim's own: never shown */
+        return;
+    }
     if (category != NULL && strcmp(category, INTERRUPT_CATEGORY) == 0) interrupt_reported = 1;
     /* a KeyboardInterrupt that reached pythonfmu (at the entry of a Python method, before the
      * slave's own handler is active) is fmi2Fatal there: the instance dies, the interrupt is
@@ -114,6 +128,31 @@ static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status
     if (status < fmi2Warning && !(inst->logging_on && category_on(inst, category))) return;
     inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
 }
+
+/* The direct path (direct_path.c). The slave names itself in DIRECT_PATH_CATEGORY when it is
+ * created (fmu_support/slave.py: its id(), CPython's address of the object); pythonfmu hands
+ * that message on at the next call that flushes the slave's log, while it holds the slave, and
+ * from then on fmi2SetReal, fmi2GetReal and fmi2DoStep call the slave's methods from here. The
+ * environment variable EHSS_DIRECT_PATH=0 keeps every call on pythonfmu's path. */
+static void attach_direct(Instance *inst, const char *text) {
+    const char *off = getenv("EHSS_DIRECT_PATH");
+    if (off != NULL && strcmp(off, "0") == 0) return;
+    char *end = NULL;
+    unsigned long long address = strtoull(text, &end, 10);
+    if (end == text || *end != '\0') return;
+    if (direct_attach(&inst->direct, load_real(), address) != 0) direct_detach(&inst->direct);
+}
+
+/* A message of the slave's log queue, flushed by the direct path, as pythonfmu's logger hands
+ * it on (the shim's own callback; the instance name is the one pythonfmu was given). */
+static void direct_log(void *env, int status, const char *category, const char *message) {
+    Instance *inst = (Instance *)env;
+    filter_log(inst, inst->name, (fmi2Status)status, category, "%s", message);
+}
+
+/* The Python call of the direct path raised: what pythonfmu does then (the message logged with
+ * fmi2Fatal, the instance's Python objects released), and the instance is dead for the host. */
+static fmi2Status direct_fatal(Instance *inst, const char *message);
 
 static void set_categories(Instance *inst, size_t n, const fmi2String cats[]) {
     for (size_t i = 0; i < inst->n_categories; i++) free(inst->categories[i]);
@@ -188,7 +227,11 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
     fmi2Status s = p_##name(__VA_ARGS__);                                 \
     inst->in_call = 0;                                                    \
     pass_on_interrupt();                                                  \
-    if (s == fmi2Fatal) { inst->dead = 1; return fmi2Error; }             \
+    if (s == fmi2Fatal) {                                                 \
+        direct_detach(&inst->direct);                                     \
+        inst->dead = 1;                                                   \
+        return fmi2Error;                                                 \
+    }                                                                     \
     return worst(s, inst->reported);
 
 #define FORWARD(type, name, ...) FORWARD_CALL(type, name, inst->inner, __VA_ARGS__)
@@ -238,6 +281,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     if (inst == NULL) return NULL;
     inst->name = strdup(name);
     inst->logging_on = loggingOn;
+    inst->last_successful_time = NAN;
     inst->host = *callbacks;
     inst->to_pythonfmu = *callbacks;
     inst->to_pythonfmu.logger = filter_log;
@@ -260,10 +304,28 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
     Instance *inst = (Instance *)c;
     if (inst == NULL) return;
     if (!inst->dead) {
+        direct_detach(&inst->direct);
         REAL(fmi2FreeInstance, fmi2FreeInstance)
         if (p_fmi2FreeInstance) p_fmi2FreeInstance(inst->inner);
     }
     free_instance(inst);
+}
+
+static fmi2Status direct_fatal(Instance *inst, const char *message) {
+    inst->in_call = 0;
+    filter_log(inst, inst->name, fmi2Fatal, NULL, "%s", message);
+    pass_on_interrupt();
+    inst->dead = 1;
+    /* pythonfmu releases the slave when its call raises; here it has not run, so freeing its
+     * instance does it (the shim never calls a dead instance again) */
+    REAL(fmi2FreeInstance, fmi2FreeInstance)
+    if (p_fmi2FreeInstance) p_fmi2FreeInstance(inst->inner);
+    return fmi2Error;
+}
+
+/* How many calls the direct path made on this instance (for tests; 0 when it is not taken). */
+EXPORT unsigned long ehssDirectPathCalls(fmi2Component c) {
+    return c == NULL ? 0 : ((Instance *)c)->direct.calls;
 }
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
@@ -287,11 +349,36 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     FORWARD0(fmi2ExitInitializationMode, fmi2ExitInitializationMode)
 }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD0(fmi2Terminate, fmi2Terminate) }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { FORWARD0(fmi2Reset, fmi2Reset) }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) {
+    /* pythonfmu makes a new slave: the new one names itself at the next call that flushes */
+    if (c != NULL && !((Instance *)c)->dead) direct_detach(&((Instance *)c)->direct);
+    FORWARD0(fmi2Reset, fmi2Reset)
+}
 
+/* The hot calls on the direct path: the same bracket as FORWARD_CALL around the slave's
+ * method (status merged, interrupt passed on, a Python exception fatal). */
+#define DIRECT_CALL(call)                                                              \
+    char fatal[4096];                                                                  \
+    inst->reported = fmi2OK;                                                           \
+    inst->in_call = 1;                                                                 \
+    int raised = call;                                                                 \
+    if (raised) return direct_fatal(inst, fatal);                                      \
+    inst->in_call = 0;                                                                 \
+    pass_on_interrupt();
+
+static fmi2Status forward_get_real(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                   fmi2Real v[]) {
+    FORWARD(fmi2GetReal, fmi2GetReal, vr, n, v)
+}
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               fmi2Real v[]) {
-    FORWARD(fmi2GetReal, fmi2GetReal, vr, n, v)
+    Instance *inst = (Instance *)c;
+    if (inst != NULL && !inst->dead && inst->direct.self != NULL) {
+        DIRECT_CALL(direct_get_real(&inst->direct, vr, n, v, direct_log, inst, fatal,
+                                    sizeof fatal))
+        return worst(fmi2OK, inst->reported);
+    }
+    return forward_get_real(c, vr, n, v);
 }
 EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  fmi2Integer v[]) {
@@ -305,9 +392,19 @@ EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], 
                                 fmi2String v[]) {
     FORWARD(fmi2GetString, fmi2GetString, vr, n, v)
 }
+static fmi2Status forward_set_real(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                   const fmi2Real v[]) {
+    FORWARD(fmi2SetReal, fmi2SetReal, vr, n, v)
+}
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               const fmi2Real v[]) {
-    FORWARD(fmi2SetReal, fmi2SetReal, vr, n, v)
+    Instance *inst = (Instance *)c;
+    if (inst != NULL && !inst->dead && inst->direct.self != NULL) {
+        DIRECT_CALL(direct_set_real(&inst->direct, vr, n, v, direct_log, inst, fatal,
+                                    sizeof fatal))
+        return worst(fmi2OK, inst->reported);
+    }
+    return forward_set_real(c, vr, n, v);
 }
 EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  const fmi2Integer v[]) {
@@ -420,23 +517,77 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
                                                fmi2Real v[]) {
     FORWARD(fmi2GetRealOutputDerivatives, fmi2GetRealOutputDerivatives, vr, n, order, v)
 }
+/* pythonfmu's bookkeeping of a step, for fmi2GetRealStatus / fmi2GetBooleanStatus */
+static void track_step(Instance *inst, fmi2Status pythonfmu_status, fmi2Real t, fmi2Real h) {
+    if (pythonfmu_status == fmi2OK) {
+        inst->last_successful_time = t + h;
+    } else if (pythonfmu_status == fmi2Discard) {
+        inst->last_successful_time = t;
+        inst->wants_to_terminate = 1;
+    }
+}
+
+static fmi2Status forward_do_step(Instance *inst, fmi2Real t, fmi2Real h, fmi2Boolean prior) {
+    REAL(fmi2DoStep, fmi2DoStep)
+    if (p_fmi2DoStep == NULL) return fmi2Error;
+    inst->reported = fmi2OK;
+    inst->in_call = 1;
+    fmi2Status s = p_fmi2DoStep(inst->inner, t, h, prior);
+    inst->in_call = 0;
+    pass_on_interrupt();
+    if (s == fmi2Fatal) {
+        direct_detach(&inst->direct);
+        inst->dead = 1;
+        return fmi2Error;
+    }
+    track_step(inst, s, t, h);
+    return worst(s, inst->reported);
+}
+
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
-    FORWARD(fmi2DoStep, fmi2DoStep, t, h, noSetPrior)
+    Instance *inst = (Instance *)c;
+    if (inst == NULL || inst->dead) return fmi2Error;
+    if (inst->direct.self == NULL) return forward_do_step(inst, t, h, noSetPrior);
+    int ok = 0;
+    DIRECT_CALL(direct_do_step(&inst->direct, t, h, &ok, direct_log, inst, fatal, sizeof fatal))
+    fmi2Status s = ok ? fmi2OK : fmi2Discard;
+    track_step(inst, s, t, h);
+    inst->direct_stepped = 1;
+    return worst(s, inst->reported);
 }
 EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(fmi2CancelStep, fmi2CancelStep) }
 EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
     FORWARD(fmi2GetStatus, fmi2GetStatus, k, v)
 }
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+static fmi2Status forward_real_status(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
     FORWARD(fmi2GetRealStatus, fmi2GetRealStatus, k, v)
+}
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    const Instance *inst = (const Instance *)c;
+    if (inst != NULL && !inst->dead && inst->direct_stepped && k == fmi2LastSuccessfulTime) {
+        if (v == NULL) return fmi2Error;
+        *v = inst->last_successful_time; /* pythonfmu's copy missed the direct steps */
+        return fmi2OK;
+    }
+    return forward_real_status(c, k, v);
 }
 EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k,
                                        fmi2Integer *v) {
     FORWARD(fmi2GetIntegerStatus, fmi2GetIntegerStatus, k, v)
 }
+static fmi2Status forward_boolean_status(fmi2Component c, const fmi2StatusKind k,
+                                         fmi2Boolean *v) {
+    FORWARD(fmi2GetBooleanStatus, fmi2GetBooleanStatus, k, v)
+}
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k,
                                        fmi2Boolean *v) {
-    FORWARD(fmi2GetBooleanStatus, fmi2GetBooleanStatus, k, v)
+    const Instance *inst = (const Instance *)c;
+    if (inst != NULL && !inst->dead && inst->direct_stepped && k == fmi2Terminated) {
+        if (v == NULL) return fmi2Error;
+        *v = inst->wants_to_terminate ? fmi2True : fmi2False;
+        return fmi2OK;
+    }
+    return forward_boolean_status(c, k, v);
 }
 EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
     FORWARD(fmi2GetStringStatus, fmi2GetStringStatus, k, v)

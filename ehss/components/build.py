@@ -89,13 +89,15 @@ def bundle(packages: list[Path], folder: Path) -> str:
 
 
 def compile_shim(dest: Path) -> Path:
-    """Compile the status shim (``fmu_support/status_shim.c`` and the checks it makes,
-    ``shim_checks.c``) into ``dest`` (a shared library)."""
+    """Compile the status shim (``fmu_support/status_shim.c``, the checks it makes,
+    ``shim_checks.c``, and its direct path to the slave, ``direct_path.c``) into ``dest`` (a
+    shared library)."""
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise BuildError("no C compiler (cc/gcc) found: it is needed for the FMU status shim")
     include = Path(fmpy.__file__).parent / "c-code"
-    sources = [ROOT / "fmu_support" / name for name in ("status_shim.c", "shim_checks.c")]
+    names = ("status_shim.c", "shim_checks.c", "direct_path.c")
+    sources = [ROOT / "fmu_support" / name for name in names]
     cmd = [
         compiler,
         "-shared",
