@@ -240,6 +240,20 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
 EXPORT const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 
+/* A call that only flushes the slave's log queue: fmi2GetReal of no variable (pythonfmu builds
+ * an empty list, the slave returns one, nothing is set). The slave names itself while it is
+ * created, a call that flushes nothing (fmi2Instantiate, fmi2Reset): flushing right after it
+ * hands the name to the shim at once. It also keeps the queue empty when the host frees the
+ * instance: pythonfmu frees its logger before the slave, whose destructor flushes the queue
+ * into that freed logger (a crash when the queue holds a message). */
+static fmi2Status flush_slave_log(Instance *inst) {
+    REAL(fmi2GetReal, fmi2GetReal)
+    if (p_fmi2GetReal == NULL) return fmi2Error;
+    fmi2ValueReference none = 0;
+    fmi2Real nothing = 0.0;
+    return p_fmi2GetReal(inst->inner, &none, 0, &nothing);
+}
+
 static void free_instance(Instance *inst) {
     set_categories(inst, 0, NULL);
     free(inst->name);
@@ -291,9 +305,15 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     inst->in_call = 1;
     inst->inner = p_fmi2Instantiate(name, type, guid, location, &inst->to_pythonfmu, visible,
                                     fmi2True);
+    fmi2Status flushed = inst->inner != NULL ? flush_slave_log(inst) : fmi2OK;
     inst->in_call = 0;
     pass_on_interrupt();
     if (inst->inner == NULL) {
+        free_instance(inst);
+        return NULL;
+    }
+    if (flushed == fmi2Fatal) { /* the slave died at once: as a failed instantiation */
+        direct_detach(&inst->direct);
         free_instance(inst);
         return NULL;
     }
@@ -349,10 +369,25 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     FORWARD0(fmi2ExitInitializationMode, fmi2ExitInitializationMode)
 }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD0(fmi2Terminate, fmi2Terminate) }
+static fmi2Status forward_reset(fmi2Component c) { FORWARD0(fmi2Reset, fmi2Reset) }
+
 EXPORT fmi2Status fmi2Reset(fmi2Component c) {
-    /* pythonfmu makes a new slave: the new one names itself at the next call that flushes */
-    if (c != NULL && !((Instance *)c)->dead) direct_detach(&((Instance *)c)->direct);
-    FORWARD0(fmi2Reset, fmi2Reset)
+    /* pythonfmu makes a new slave, which names itself: flushed at once */
+    Instance *inst = (Instance *)c;
+    if (inst == NULL || inst->dead) return fmi2Error;
+    direct_detach(&inst->direct);
+    fmi2Status s = forward_reset(c);
+    if (inst->dead) return s;
+    inst->in_call = 1;
+    fmi2Status flushed = flush_slave_log(inst);
+    inst->in_call = 0;
+    pass_on_interrupt();
+    if (flushed == fmi2Fatal) {
+        direct_detach(&inst->direct);
+        inst->dead = 1;
+        return fmi2Error;
+    }
+    return worst(s, inst->reported);
 }
 
 /* The hot calls on the direct path: the same bracket as FORWARD_CALL around the slave's
