@@ -18,6 +18,12 @@
  * written by ehss build), and the fmuType (Co-Simulation only). Serialized FMU states carry a header with their length
  * and a CRC-32, so a truncated or corrupted state is refused by fmi2DeSerializeFMUstate.
  *
+ * The three calls of every communication step, fmi2SetReal, fmi2GetReal and fmi2DoStep, take a
+ * direct path once the slave has named itself (direct_path.c): the shim calls the slave's
+ * methods through the Python C API as pythonfmu would, with the same arguments, the same
+ * statuses and the same messages, without pythonfmu's generic call path. Every other call, and
+ * these three on an instance whose slave did not name itself, is forwarded.
+ *
  * Logging: warnings and errors reach the host's logger whether or not it switched logging on
  * (as in the Modelica Reference-FMUs); other messages only when it did, and only in the
  * categories it asked for. pythonfmu is always instantiated with logging on for every

@@ -1,6 +1,8 @@
 """The cost of one FMI call on our FMUs, as the master makes it (fmpy's CDLL functions on
 preallocated ctypes arrays): fmi2SetReal of every input, fmi2DoStep of 1 ms and fmi2GetReal of
-every output, each timed alone. Not a test: docs/performance.md quotes it.
+every output, each timed alone, and "entry": fmi2SetReal on no instance, which the status shim
+refuses at once (what ctypes and the call into the shim cost). Not a test: docs/performance.md
+quotes it.
 
 ``python -m tests.fmi_call_cost FMU [FMU ...] [--steps N] [--repeat R]`` prints, per FMU, the
 best over R runs of the median per call [us]. ``EHSS_DIRECT_PATH=0`` in the environment keeps
@@ -40,9 +42,11 @@ def _medians(path: str, steps: int) -> dict[str, float]:
     dll, c = fmu.dll, fmu.component
     set_real, get_real, do_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
     clock = time.perf_counter_ns
-    times: dict[str, list[int]] = {"setReal": [], "doStep": [], "getReal": []}
+    times: dict[str, list[int]] = {"setReal": [], "doStep": [], "getReal": [], "entry": []}
     n_in, n_out, h = len(inputs), len(outputs), 1e-3
     for k in range(steps):
+        t = clock()
+        set_real(None, in_vr, n_in, in_val)  # no instance: the shim returns at once
         t0 = clock()
         s1 = set_real(c, in_vr, n_in, in_val)
         t1 = clock()
@@ -55,6 +59,7 @@ def _medians(path: str, steps: int) -> dict[str, float]:
         times["setReal"].append(t1 - t0)
         times["doStep"].append(t2 - t1)
         times["getReal"].append(t3 - t2)
+        times["entry"].append(t0 - t)
     fmu.terminate()
     fmu.freeInstance()
     return {name: statistics.median(ns) / 1e3 for name, ns in times.items()}
