@@ -137,9 +137,10 @@ static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status
 
 /* The direct path (direct_path.c). The slave names itself in DIRECT_PATH_CATEGORY when it is
  * created (fmu_support/slave.py: its id(), CPython's address of the object); pythonfmu hands
- * that message on at the next call that flushes the slave's log, while it holds the slave, and
- * from then on fmi2SetReal, fmi2GetReal and fmi2DoStep call the slave's methods from here. The
- * environment variable EHSS_DIRECT_PATH=0 keeps every call on pythonfmu's path. */
+ * that message on at the call that flushes the slave's log right after fmi2Instantiate or
+ * fmi2Reset (flush_slave_log), while it holds the slave, and from then on fmi2SetReal,
+ * fmi2GetReal and fmi2DoStep call the slave's methods from here. The environment variable
+ * EHSS_DIRECT_PATH=0 keeps every call on pythonfmu's path. */
 static void attach_direct(Instance *inst, const char *text) {
     const char *off = getenv("EHSS_DIRECT_PATH");
     if (off != NULL && strcmp(off, "0") == 0) return;
