@@ -385,13 +385,13 @@ class TableSlave(Fmi2Slave):
                     if lo <= value <= hi:
                         setattr(self, name, value)
                         return
-                else:
-                    for (_, lo, hi), value in zip(entries, values, strict=False):
+                else:  # set while checked: on a refusal the checked path below sets the
+                    # inputs before it again, to the same values, and refuses the same one
+                    for (name, lo, hi), value in zip(entries, values, strict=False):
                         if not lo <= value <= hi:
                             break
+                        setattr(self, name, value)
                     else:
-                        for (name, _, _), value in zip(entries, values, strict=False):
-                            setattr(self, name, value)
                         return
         except KeyboardInterrupt:
             self._interrupted("fmi2SetReal")

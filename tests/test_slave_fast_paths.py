@@ -41,6 +41,25 @@ def test_a_planned_set_still_refuses_an_input_out_of_range_and_sets_nothing(name
     assert [getattr(slave, n) for n in names] == [0.75] * len(names) and not _errors(slave)
 
 
+@pytest.mark.parametrize("bad_at", [0, 1, 2])
+def test_a_refused_input_leaves_the_ones_before_it_set_and_the_rest_as_they_were(
+    bad_at: int,
+) -> None:
+    # as the checked path alone did: it sets each input after checking it and stops at the
+    # first refused one
+    slave = ArcControllerSlave(instance_name="x", resources="/tmp")
+    names = ("theta", "p_L", "u_applied")
+    vrs = [_vr(slave, n) for n in names]
+    slave.set_real(vrs, [0.25] * 3)
+    values = [0.5] * 3
+    values[bad_at] = 2e9  # outside every range here
+    slave.set_real(vrs, values)
+    (error,) = _errors(slave)
+    assert f"input {names[bad_at]} = 2000000000.0" in error
+    expected = [0.5] * bad_at + [0.25] * (3 - bad_at)
+    assert [getattr(slave, n) for n in names] == expected
+
+
 def test_planned_reads_follow_the_list_asked_for_and_refuse_what_is_not_real() -> None:
     slave = EhssPlantSlave(instance_name="x", resources="/tmp")
     slave.theta, slave.omega, slave.p_L = 1.0, 2.0, 3.0
