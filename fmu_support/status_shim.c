@@ -111,14 +111,11 @@ static void pass_on_interrupt(void) {
 static void *load_real(void);
 static void attach_direct(Instance *inst, const char *text);
 
-static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                       fmi2String category, fmi2String message, ...) {
-    Instance *inst = (Instance *)env;
-    char text[4096];
-    va_list args;
-    va_start(args, message);
-    vsnprintf(text, sizeof text, message ? message : "", args);
-    va_end(args);
+/* A message of the slave, as plain text: pythonfmu passes the slave's message as the logger's
+ * format with no arguments, so a '%' in it is text (as a format it would read arguments that
+ * are not there); the direct path hands its messages on here too. */
+static void filter_text(Instance *inst, fmi2String name, fmi2Status status,
+                        fmi2String category, const char *text) {
     if (category != NULL && strcmp(category, DIRECT_PATH_CATEGORY) == 0) {
         if (inst != NULL) attach_direct(inst, text); /* the shim's own: never shown */
         return;
@@ -133,6 +130,12 @@ static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status
     if (inst->host.logger == NULL) return;
     if (status < fmi2Warning && !(inst->logging_on && category_on(inst, category))) return;
     inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
+}
+
+/* pythonfmu's logger callback. */
+static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                       fmi2String category, fmi2String message, ...) {
+    filter_text((Instance *)env, name, status, category, message ? message : "");
 }
 
 /* The direct path (direct_path.c). The slave names itself in DIRECT_PATH_CATEGORY when it is
@@ -154,7 +157,7 @@ static void attach_direct(Instance *inst, const char *text) {
  * it on (the shim's own callback; the instance name is the one pythonfmu was given). */
 static void direct_log(void *env, int status, const char *category, const char *message) {
     Instance *inst = (Instance *)env;
-    filter_log(inst, inst->name, (fmi2Status)status, category, "%s", message);
+    filter_text(inst, inst->name, (fmi2Status)status, category, message);
 }
 
 /* The Python call of the direct path raised: what pythonfmu does then (the message logged with
@@ -340,7 +343,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
 
 static fmi2Status direct_fatal(Instance *inst, const char *message) {
     inst->in_call = 0;
-    filter_log(inst, inst->name, fmi2Fatal, NULL, "%s", message);
+    filter_text(inst, inst->name, fmi2Fatal, NULL, message);
     pass_on_interrupt();
     inst->dead = 1;
     /* pythonfmu releases the slave when its call raises; here it has not run, so freeing its
@@ -361,7 +364,7 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
         ((Instance *)c)->logging_on = on;
         set_categories((Instance *)c, n, cats);
     }
-    /* pythonfmu logs everything, so the slave's statuses reach filter_log, which applies these */
+    /* pythonfmu logs everything, so the slave's statuses reach filter_text, which applies these */
     fmi2Boolean always = fmi2True;
     FORWARD(fmi2SetDebugLogging, fmi2SetDebugLogging, always, 0, NULL)
 }

@@ -265,3 +265,37 @@ done(values=values, calls=direct_calls(fmu.component), log=log)
     assert set(silent["log"]) == {OK}
     # the garbled message came after the real one: the instance stays on the direct path
     assert garbled["calls"] > 0 and garbled["values"] == silent["values"]
+
+
+PERCENT = """
+import json, struct, zlib
+from pythonfmu.enums import Fmi2Status
+new_instance()
+initialize()
+run_steps(2)
+the_slave().log("50%% of [%d] %s%s%s%s%s%s%s%s", Fmi2Status.warning)
+log.append(call(fmu, "fmi2Terminate"))
+# a serialized state with a valid header and CRC-32 whose class name holds conversions: the
+# slave's refusal names that class
+inner = json.dumps({"format": "ehss-state-1", "state": {"__obj": "%s%s%s%s%s%s%s%s:x"}}).encode()
+blob = b"ehss-st1" + struct.pack("<Q", len(inner)) + struct.pack("<I", zlib.crc32(inner)) + inner
+state = c_void_p()
+log.append(call(fmu, "fmi2DeSerializeFMUstate", create_string_buffer(blob, len(blob)),
+                c_size_t(len(blob)), byref(state)))
+log.append(call(fmu, "fmi2SetFMUstate", state))
+done(log=log)
+"""
+
+
+def test_a_percent_sign_in_a_slave_message_is_text_on_both_paths(
+    unzipped: dict[str, Path],
+) -> None:
+    direct = _probe(PERCENT, unzipped["EhssPlant"], direct=True)
+    forwarded = _probe(PERCENT, unzipped["EhssPlant"], direct=False)
+    for run in (direct, forwarded):
+        assert run.returncode == 0, run.stderr[-2000:]
+    assert direct["log"] == forwarded["log"]
+    assert direct["log"][-1] == ERROR  # fmi2SetFMUstate refused the forged state
+    assert direct["messages"] == forwarded["messages"]
+    assert "50%% of [%d] %s%s%s%s%s%s%s%s" in direct.messages()
+    assert "untrusted class '%s%s%s%s%s%s%s%s:x'" in direct.messages()
