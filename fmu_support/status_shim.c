@@ -177,6 +177,12 @@ static void set_categories(Instance *inst, size_t n, const fmi2String cats[]) {
 }
 
 static void *real_lib = NULL;
+static int python_released = 0; /* release_real ran: pythonfmu's Python state is gone */
+
+/* An instance the shim may call pythonfmu (and Python) for. */
+static int callable(const Instance *inst) {
+    return inst != NULL && !inst->dead && !python_released;
+}
 
 /* pythonfmu's binary (0.7) releases its global Python state twice at process exit: first the C++
  * static destructor of its shared_ptr, run by exit()'s handlers, then its destructor function
@@ -190,7 +196,11 @@ static void *real_lib = NULL;
  * loading the library: exit() runs it before that static destructor (handlers run last
  * registered first), and it also runs when the host unloads this shim. It empties the
  * shared_ptr, after which both the static destructor and the loader's second call find nothing
- * to release; an instance still alive keeps its own reference. */
+ * to release. It also finalizes the interpreter, and an instance still alive does not keep it:
+ * pythonfmu's fmi2Instantiate copies that shared_ptr's pointer, not the shared_ptr. So once the
+ * handler has run, the shim calls neither pythonfmu nor Python again: fmi2FreeInstance (a host
+ * that frees its instances from its own exit handler, registered before this one) frees only
+ * the shim's memory, every other call returns fmi2Error and fmi2Instantiate refuses. */
 typedef void FinalizeFn(void);
 
 static void release_real(void) {
@@ -198,12 +208,14 @@ static void release_real(void) {
     real_lib = NULL;
     if (lib == NULL) return;
     FinalizeFn *finalize = (FinalizeFn *)dlsym(lib, "finalizePythonInterpreter");
+    python_released = 1;
     if (finalize != NULL) finalize();
     dlclose(lib);
 }
 
 static void *load_real(void) {
     if (real_lib != NULL) return real_lib;
+    if (python_released) return NULL;
     Dl_info info;
     if (!dladdr((void *)&load_real, &info) || info.dli_fname == NULL) return NULL;
     char path[4096];
@@ -229,7 +241,7 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
 /* Forward a status-returning call on an instance, merging the status logged during it. */
 #define FORWARD_CALL(type, name, ...)                                     \
     Instance *inst = (Instance *)c;                                       \
-    if (inst == NULL || inst->dead) return fmi2Error;                     \
+    if (!callable(inst)) return fmi2Error;                                \
     REAL(type, name)                                                      \
     if (p_##name == NULL) return fmi2Error;                               \
     inst->reported = fmi2OK;                                              \
@@ -295,6 +307,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
         shim_log(callbacks, name, fmi2Error, "fmi2Instantiate: %s", why);
         return NULL;
     }
+    if (python_released) {
+        shim_log(callbacks, name, fmi2Error, "fmi2Instantiate: refused: the process is exiting "
+                 "(pythonfmu's Python interpreter has been finalized)");
+        return NULL;
+    }
     REAL(fmi2Instantiate, fmi2Instantiate)
     if (p_fmi2Instantiate == NULL) {
         shim_log(callbacks, name, fmi2Error,
@@ -333,7 +350,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
 EXPORT void fmi2FreeInstance(fmi2Component c) {
     Instance *inst = (Instance *)c;
     if (inst == NULL) return;
-    if (!inst->dead) {
+    if (!inst->dead && !python_released) {
         direct_detach(&inst->direct);
         REAL(fmi2FreeInstance, fmi2FreeInstance)
         if (p_fmi2FreeInstance) p_fmi2FreeInstance(inst->inner);
@@ -384,7 +401,7 @@ static fmi2Status forward_reset(fmi2Component c) { FORWARD0(fmi2Reset, fmi2Reset
 EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     /* pythonfmu makes a new slave, which names itself: flushed at once */
     Instance *inst = (Instance *)c;
-    if (inst == NULL || inst->dead) return fmi2Error;
+    if (!callable(inst)) return fmi2Error;
     direct_detach(&inst->direct);
     fmi2Status s = forward_reset(c);
     if (inst->dead) return s;
@@ -418,7 +435,7 @@ static fmi2Status forward_get_real(fmi2Component c, const fmi2ValueReference vr[
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               fmi2Real v[]) {
     Instance *inst = (Instance *)c;
-    if (inst != NULL && !inst->dead && inst->direct.self != NULL) {
+    if (callable(inst) && inst->direct.self != NULL) {
         DIRECT_CALL(direct_get_real(&inst->direct, vr, n, v, direct_log, inst, fatal,
                                     sizeof fatal))
         return worst(fmi2OK, inst->reported);
@@ -444,7 +461,7 @@ static fmi2Status forward_set_real(fmi2Component c, const fmi2ValueReference vr[
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               const fmi2Real v[]) {
     Instance *inst = (Instance *)c;
-    if (inst != NULL && !inst->dead && inst->direct.self != NULL) {
+    if (callable(inst) && inst->direct.self != NULL) {
         DIRECT_CALL(direct_set_real(&inst->direct, vr, n, v, direct_log, inst, fatal,
                                     sizeof fatal))
         return worst(fmi2OK, inst->reported);
@@ -530,7 +547,7 @@ EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi
 EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
                                           fmi2FMUstate *state) {
     Instance *inst = (Instance *)c;
-    if (inst == NULL || inst->dead) return fmi2Error;
+    if (!callable(inst)) return fmi2Error;
     const unsigned char *in = (const unsigned char *)bytes;
     const char *why = NULL;
     uint64_t inner = 0;
@@ -591,7 +608,7 @@ static fmi2Status forward_do_step(Instance *inst, fmi2Real t, fmi2Real h, fmi2Bo
 
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Instance *inst = (Instance *)c;
-    if (inst == NULL || inst->dead) return fmi2Error;
+    if (!callable(inst)) return fmi2Error;
     if (inst->direct.self == NULL) return forward_do_step(inst, t, h, noSetPrior);
     int ok = 0;
     DIRECT_CALL(direct_do_step(&inst->direct, t, h, &ok, direct_log, inst, fatal, sizeof fatal))
@@ -609,7 +626,7 @@ static fmi2Status forward_real_status(fmi2Component c, const fmi2StatusKind k, f
 }
 EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
     const Instance *inst = (const Instance *)c;
-    if (inst != NULL && !inst->dead && inst->direct_stepped && k == fmi2LastSuccessfulTime) {
+    if (callable(inst) && inst->direct_stepped && k == fmi2LastSuccessfulTime) {
         if (v == NULL) return fmi2Error;
         *v = inst->last_successful_time; /* pythonfmu's copy missed the direct steps */
         return fmi2OK;
@@ -627,7 +644,7 @@ static fmi2Status forward_boolean_status(fmi2Component c, const fmi2StatusKind k
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k,
                                        fmi2Boolean *v) {
     const Instance *inst = (const Instance *)c;
-    if (inst != NULL && !inst->dead && inst->direct_stepped && k == fmi2Terminated) {
+    if (callable(inst) && inst->direct_stepped && k == fmi2Terminated) {
         if (v == NULL) return fmi2Error;
         *v = inst->wants_to_terminate ? fmi2True : fmi2False;
         return fmi2OK;
