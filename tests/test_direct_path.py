@@ -299,3 +299,119 @@ def test_a_percent_sign_in_a_slave_message_is_text_on_both_paths(
     assert direct["messages"] == forwarded["messages"]
     assert "50%% of [%d] %s%s%s%s%s%s%s%s" in direct.messages()
     assert "untrusted class '%s%s%s%s%s%s%s%s:x'" in direct.messages()
+
+
+DISTINCT = """
+new_instance()
+initialize()
+run_steps(30)
+alone = []
+for name in OUTPUTS:  # each output alone: a different list of value references every call
+    out = (c_double * 1)()
+    log.append(call(fmu, "fmi2GetReal", vrs(md, name), c_size_t(1), out))
+    alone.append(out[0])
+in_place = []
+one = vrs(md, OUTPUTS[0])  # a host that overwrites one array in place between calls
+for name in OUTPUTS:
+    one[0] = by_name[name].valueReference
+    out = (c_double * 1)()
+    log.append(call(fmu, "fmi2GetReal", one, c_size_t(1), out))
+    in_place.append(out[0])
+done(alone=alone, in_place=in_place, together=read(), log=log)
+"""
+
+
+def test_each_output_read_alone_gives_its_own_value(unzipped: dict[str, Path]) -> None:
+    direct = _probe(DISTINCT, unzipped["EhssPlant"], direct=True)
+    forwarded = _probe(DISTINCT, unzipped["EhssPlant"], direct=False)
+    for run in (direct, forwarded):
+        assert run.returncode == 0, run.stderr[-2000:]
+    for key in ("alone", "in_place", "together", "log"):
+        assert direct[key] == forwarded[key], key
+    assert direct["alone"] == direct["in_place"] == direct["together"]
+    assert len(set(direct["together"])) >= 3  # the outputs differ: a stale list would show
+    assert set(direct["log"]) == {OK}
+
+
+BAD_REFERENCE = """
+new_instance()
+initialize()
+run_steps(2)
+out = (c_double * 1)()
+statuses = [call(fmu, "fmi2GetReal", (c_uint * 1)(vr), c_size_t(1), out)
+            for vr in (99999, 0x80000001)]
+statuses.append(step(2))  # the instance still works
+done(statuses=statuses, calls=direct_calls(fmu.component))
+"""
+
+
+def test_a_bad_value_reference_in_get_real_is_an_error_naming_it(
+    unzipped: dict[str, Path],
+) -> None:
+    direct = _probe(BAD_REFERENCE, unzipped["EhssPlant"], direct=True)
+    forwarded = _probe(BAD_REFERENCE, unzipped["EhssPlant"], direct=False)
+    for run in (direct, forwarded):
+        assert run.returncode == 0, run.stderr[-2000:]
+    assert direct["calls"] == 3 * 2 + 3 and forwarded["calls"] == 0
+    assert direct["statuses"] == forwarded["statuses"] == [ERROR, ERROR, OK]
+    assert direct["messages"] == forwarded["messages"]
+    assert "fmi2GetReal: no Real variable has valueReference 99999" in direct.messages()
+
+
+STEPS = 2000
+LEAK = f"""
+new_instance()
+initialize()
+run_steps(50)
+gc.collect()
+objects, blocks = len(gc.get_objects()), sys.getallocatedblocks()
+run_steps({STEPS}, first=50)
+gc.collect()
+done(objects=len(gc.get_objects()) - objects, blocks=sys.getallocatedblocks() - blocks,
+     calls=direct_calls(fmu.component))
+"""
+
+
+def test_the_direct_path_leaves_no_python_object_behind(unzipped: dict[str, Path]) -> None:
+    direct = _probe(LEAK, unzipped["EhssPlant"], direct=True)
+    forwarded = _probe(LEAK, unzipped["EhssPlant"], direct=False)
+    for run in (direct, forwarded):
+        assert run.returncode == 0, run.stderr[-2000:]
+    assert direct["calls"] == 3 * (STEPS + 50)
+    # one object kept per call would be 3 per step; what is left is independent of the steps
+    assert direct["objects"] <= forwarded["objects"]
+    assert direct["blocks"] < STEPS // 2, direct["blocks"]
+
+
+CATEGORIES = """
+from pythonfmu.enums import Fmi2Status
+new_instance()
+initialize()
+log.append(call(fmu, "fmi2SetDebugLogging", 1, 1, (c_char_p * 1)(b"chosen")))
+slave = the_slave()
+def say(tag):
+    slave.log(f"{tag} chosen", Fmi2Status.ok, "chosen")
+    slave.log(f"{tag} other", Fmi2Status.ok, "other")
+    slave.log(f"{tag} none", Fmi2Status.ok)
+    slave.log(f"{tag} warning", Fmi2Status.warning, "other")
+say("direct")
+set_inputs(*[0.0] * len(INPUTS))  # flushed by the direct path (where it is taken)
+say("forwarded")
+log.append(call(fmu, "fmi2Terminate"))  # flushed by pythonfmu
+done(log=log)
+"""
+
+
+def test_debug_logging_on_one_category_filters_the_same_on_both_paths(
+    unzipped: dict[str, Path],
+) -> None:
+    direct = _probe(CATEGORIES, unzipped["EhssPlant"], direct=True)
+    forwarded = _probe(CATEGORIES, unzipped["EhssPlant"], direct=False)
+    for run in (direct, forwarded):
+        assert run.returncode == 0, run.stderr[-2000:]
+    assert direct["log"] == forwarded["log"]
+    assert direct["messages"] == forwarded["messages"]
+    shown = [text for _, text in direct["messages"]]
+    # the chosen category and every warning; nothing else below a warning
+    for tag in ("direct", "forwarded"):
+        assert [t for t in shown if t.startswith(tag)] == [f"{tag} chosen", f"{tag} warning"]
