@@ -59,6 +59,8 @@ typedef struct {
     fmi2CallbackFunctions host;           /* the host's callbacks */
     fmi2CallbackFunctions to_pythonfmu;   /* ours, handed to pythonfmu */
     DirectSlave direct;                   /* the direct path, once the slave named itself */
+    int naming_open;                      /* the flush after fmi2Instantiate / fmi2Reset runs
+                                             and no naming message came yet */
     int direct_stepped;                   /* a step ran on the direct path: the two below
                                              answer fmi2GetRealStatus / fmi2GetBooleanStatus */
     fmi2Real last_successful_time;        /* as pythonfmu keeps them (NaN before a step) */
@@ -142,9 +144,13 @@ static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status
  * created (fmu_support/slave.py: its id(), CPython's address of the object); pythonfmu hands
  * that message on at the call that flushes the slave's log right after fmi2Instantiate or
  * fmi2Reset (flush_slave_log), while it holds the slave, and from then on fmi2SetReal,
- * fmi2GetReal and fmi2DoStep call the slave's methods from here. The environment variable
- * EHSS_DIRECT_PATH=0 keeps every call on pythonfmu's path. */
+ * fmi2GetReal and fmi2DoStep call the slave's methods from here. Only the first naming message
+ * of that flush is taken: one at any other time (the slave's code, or whatever it runs, logging
+ * in that category) is dropped, so what the shim calls is the slave pythonfmu made. The
+ * environment variable EHSS_DIRECT_PATH=0 keeps every call on pythonfmu's path. */
 static void attach_direct(Instance *inst, const char *text) {
+    if (!inst->naming_open) return;
+    inst->naming_open = 0;
     const char *off = getenv("EHSS_DIRECT_PATH");
     if (off != NULL && strcmp(off, "0") == 0) return;
     char *end = NULL;
@@ -332,7 +338,9 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     inst->in_call = 1;
     inst->inner = p_fmi2Instantiate(name, type, guid, location, &inst->to_pythonfmu, visible,
                                     fmi2True);
+    inst->naming_open = 1;
     fmi2Status flushed = inst->inner != NULL ? flush_slave_log(inst) : fmi2OK;
+    inst->naming_open = 0;
     inst->in_call = 0;
     pass_on_interrupt();
     if (inst->inner == NULL) {
@@ -406,7 +414,9 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     fmi2Status s = forward_reset(c);
     if (inst->dead) return s;
     inst->in_call = 1;
+    inst->naming_open = 1;
     fmi2Status flushed = flush_slave_log(inst);
+    inst->naming_open = 0;
     inst->in_call = 0;
     pass_on_interrupt();
     if (flushed == fmi2Fatal) {

@@ -415,3 +415,38 @@ def test_debug_logging_on_one_category_filters_the_same_on_both_paths(
     # the chosen category and every warning; nothing else below a warning
     for tag in ("direct", "forwarded"):
         assert [t for t in shown if t.startswith(tag)] == [f"{tag} chosen", f"{tag} warning"]
+
+
+RENAMED = """
+new_instance()
+initialize()
+before = run_steps(3)
+class Impostor:  # what a later naming message would point the shim to
+    def set_real(self, vrs, values):
+        pass
+    def get_real(self, vrs):
+        return [123.0] * len(vrs)
+    def do_step(self, t, h):
+        return True
+    def _get_log_queue(self):
+        return []
+impostor = Impostor()
+the_slave().log(str(id(impostor)), category="ehssDirectPath")
+after = run_steps(5, first=3)
+done(before=before, after=after, calls=direct_calls(fmu.component), log=log)
+"""
+
+
+def test_a_later_naming_message_does_not_reattach_the_direct_path(
+    unzipped: dict[str, Path],
+) -> None:
+    # the slave names itself once, in the flush after fmi2Instantiate; a valid address named
+    # later is not taken
+    direct = _probe(RENAMED, unzipped["EhssPlant"], direct=True)
+    forwarded = _probe(RENAMED, unzipped["EhssPlant"], direct=False)
+    for run in (direct, forwarded):
+        assert run.returncode == 0, run.stderr[-2000:]
+    assert direct["calls"] == 3 * 8
+    for key in ("before", "after", "log"):
+        assert direct[key] == forwarded[key], key
+    assert 123.0 not in sum(direct["after"], [])
