@@ -186,13 +186,13 @@ static void flush(DirectSlave *d, DirectLogFn *log, void *env) {
     py.DecRef(queue);
 }
 
-/* pythonfmu's handle_py_exception: the queue flushed, the exception's text, the references
- * dropped. Returns -1. */
+/* pythonfmu's handle_py_exception: the exception's text taken and the exception with its
+ * traceback released before the queue is flushed (the host's logger then runs with no frame of
+ * the failed call kept alive), the references dropped. Returns -1. */
 static int fatal_exception(DirectSlave *d, const char *what, DirectLogFn *log, void *env,
                            char *fatal, size_t cap) {
     PyObj *type = NULL, *value = NULL, *traceback = NULL;
     py.Err_Fetch(&type, &value, &traceback);
-    flush(d, log, env);
     const char *repr = "unknown error";
     PyObj *repr_obj = NULL, *repr_bytes = NULL;
     if (value != NULL) {
@@ -208,6 +208,7 @@ static int fatal_exception(DirectSlave *d, const char *what, DirectLogFn *log, v
     drop(&type);
     drop(&value);
     drop(&traceback);
+    flush(d, log, env);
     release_all(d);
     return -1;
 }

@@ -450,3 +450,41 @@ def test_a_later_naming_message_does_not_reattach_the_direct_path(
     for key in ("before", "after", "log"):
         assert direct[key] == forwarded[key], key
     assert 123.0 not in sum(direct["after"], [])
+
+
+FAILED_FRAME = """
+import weakref
+from pythonfmu.enums import Fmi2Status
+new_instance()
+initialize()
+run_steps(2)
+class Local:
+    pass
+refs = []
+slave = the_slave()
+original = slave.log
+def failing(*args, **kwargs):  # the slave's error report queues a message, then raises
+    local = Local()
+    refs.append(weakref.ref(local))
+    original("queued before the failure", Fmi2Status.warning)
+    raise RuntimeError("boom")
+slave.log = failing
+class Watch(list):  # each message the host's logger gets, with whether `local` is alive
+    def append(self, item):
+        super().append([*item, refs[-1]() is not None if refs else None])
+MESSAGES = Watch()
+done(status=step(2, h=-1e-3))
+"""
+
+
+def test_the_failed_calls_frame_is_released_before_the_log_is_flushed(
+    unzipped: dict[str, Path],
+) -> None:
+    direct = _probe(FAILED_FRAME, unzipped["EhssPlant"], direct=True)
+    forwarded = _probe(FAILED_FRAME, unzipped["EhssPlant"], direct=False)
+    for run in (direct, forwarded):
+        assert run.returncode == 0, run.stderr[-2000:]
+        assert run["status"] == ERROR
+        queued, fatal = run["messages"]
+        assert queued == [1, "queued before the failure", False]  # the traceback was released
+        assert fatal[0] == 4 and "[doStep] PyObject_CallMethod" in fatal[1]
