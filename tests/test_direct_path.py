@@ -488,3 +488,4 @@ def test_the_failed_calls_frame_is_released_before_the_log_is_flushed(
         queued, fatal = run["messages"]
         assert queued == [1, "queued before the failure", False]  # the traceback was released
         assert fatal[0] == 4 and "[doStep] PyObject_CallMethod" in fatal[1]
+    assert "RuntimeError('boom')" in direct["messages"][1][1]
