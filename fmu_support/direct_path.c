@@ -19,9 +19,10 @@
  * while the host passes the same ones (a host sends the same list every step), and the queue
  * is only walked when it holds a message.
  *
- * The C API is looked up with dlsym, in pythonfmu's library first (and so the libpython it
- * depends on, when it does), then in the process (a Python host, or a host that preloads
- * libpython, docs/hosts.md); if any function is missing there is no direct path.
+ * The C API is looked up with dlsym in one place (python_symbol): pythonfmu's library (and so
+ * the libpython it depends on) when it has the C API, else the process (a Python host, or a
+ * host that preloads libpython, docs/hosts.md), never some functions from one and some from
+ * the other; if any function is missing there is no direct path.
  */
 #define _GNU_SOURCE
 #include "direct_path.h"
@@ -62,9 +63,9 @@ static struct {
 
 static int api_state = 0; /* 0: not looked up yet, 1: complete, -1: something is missing */
 
-static void *lookup(void *lib, const char *name) {
-    void *p = lib ? dlsym(lib, name) : NULL;
-    return p ? p : dlsym(RTLD_DEFAULT, name);
+void *python_symbol(void *lib, const char *name) {
+    void *source = lib != NULL && dlsym(lib, "PyGILState_Ensure") != NULL ? lib : RTLD_DEFAULT;
+    return dlsym(source, name);
 }
 
 int direct_api_available(void *lib) {
@@ -95,7 +96,7 @@ int direct_api_available(void *lib) {
         {(void **)&py.None, "_Py_NoneStruct"},
     };
     for (size_t i = 0; i < sizeof table / sizeof table[0]; i++) {
-        *table[i].slot = lookup(lib, table[i].name);
+        *table[i].slot = python_symbol(lib, table[i].name);
         if (*table[i].slot == NULL) {
             api_state = -1;
             return 0;

@@ -24,8 +24,11 @@ typedef struct {
     unsigned long calls;              /* calls taken by the direct path */
 } DirectSlave;
 
-/* 1 when every C API function the direct path calls is found, in pythonfmu's library `lib`
- * (and its dependencies) or else in the process; resolved once. */
+/* The Python C API function `name`: from pythonfmu's library `lib` (and its dependencies) when
+ * that has the C API, else from the process; every function from the same place. */
+void *python_symbol(void *lib, const char *name);
+
+/* 1 when every C API function the direct path calls is found (python_symbol); resolved once. */
 int direct_api_available(void *lib);
 
 /* Attach to the slave whose address (CPython's id()) is `address`: a reference to it, its

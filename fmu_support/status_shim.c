@@ -102,11 +102,12 @@ static int category_on(const Instance *inst, fmi2String category) {
 static __thread int interrupt_reported = 0;
 
 typedef void SetInterruptFn(void);
+static void *real_lib = NULL;
 
 static void pass_on_interrupt(void) {
     if (!interrupt_reported) return;
     interrupt_reported = 0;
-    SetInterruptFn *set_interrupt = (SetInterruptFn *)dlsym(RTLD_DEFAULT, "PyErr_SetInterrupt");
+    SetInterruptFn *set_interrupt = (SetInterruptFn *)python_symbol(real_lib, "PyErr_SetInterrupt");
     if (set_interrupt != NULL) set_interrupt();
 }
 
@@ -182,7 +183,6 @@ static void set_categories(Instance *inst, size_t n, const fmi2String cats[]) {
         if (cats[i] != NULL) inst->categories[inst->n_categories++] = strdup(cats[i]);
 }
 
-static void *real_lib = NULL;
 static int python_released = 0; /* release_real ran: pythonfmu's Python state is gone */
 
 /* An instance the shim may call pythonfmu (and Python) for. */
