@@ -18,6 +18,12 @@
  * written by ehss build), and the fmuType (Co-Simulation only). Serialized FMU states carry a header with their length
  * and a CRC-32, so a truncated or corrupted state is refused by fmi2DeSerializeFMUstate.
  *
+ * The three calls of every communication step, fmi2SetReal, fmi2GetReal and fmi2DoStep, take a
+ * direct path once the slave has named itself (direct_path.c): the shim calls the slave's
+ * methods through the Python C API as pythonfmu would, with the same arguments, the same
+ * statuses and the same messages, without pythonfmu's generic call path. Every other call, and
+ * these three on an instance whose slave did not name itself, is forwarded.
+ *
  * Logging: warnings and errors reach the host's logger whether or not it switched logging on
  * (as in the Modelica Reference-FMUs); other messages only when it did, and only in the
  * categories it asked for. pythonfmu is always instantiated with logging on for every
@@ -25,6 +31,7 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -33,6 +40,7 @@
 #include <strings.h>
 #include <sys/stat.h>
 
+#include "direct_path.h"
 #include "fmi2FunctionTypes.h"
 #include "shim_checks.h"
 
@@ -50,6 +58,13 @@ typedef struct {
     char *name;
     fmi2CallbackFunctions host;           /* the host's callbacks */
     fmi2CallbackFunctions to_pythonfmu;   /* ours, handed to pythonfmu */
+    DirectSlave direct;                   /* the direct path, once the slave named itself */
+    int naming_open;                      /* the flush after fmi2Instantiate / fmi2Reset runs
+                                             and no naming message came yet */
+    int direct_stepped;                   /* a step ran on the direct path: the two below
+                                             answer fmi2GetRealStatus / fmi2GetBooleanStatus */
+    fmi2Real last_successful_time;        /* as pythonfmu keeps them (NaN before a step) */
+    int wants_to_terminate;
 } Instance;
 
 static void vlog_to(const fmi2CallbackFunctions *cb, fmi2String name, fmi2Status status,
@@ -87,22 +102,27 @@ static int category_on(const Instance *inst, fmi2String category) {
 static __thread int interrupt_reported = 0;
 
 typedef void SetInterruptFn(void);
+static void *real_lib = NULL;
 
 static void pass_on_interrupt(void) {
     if (!interrupt_reported) return;
     interrupt_reported = 0;
-    SetInterruptFn *set_interrupt = (SetInterruptFn *)dlsym(RTLD_DEFAULT, "PyErr_SetInterrupt");
+    SetInterruptFn *set_interrupt = (SetInterruptFn *)python_symbol(real_lib, "PyErr_SetInterrupt");
     if (set_interrupt != NULL) set_interrupt();
 }
 
-static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                       fmi2String category, fmi2String message, ...) {
-    Instance *inst = (Instance *)env;
-    char text[4096];
-    va_list args;
-    va_start(args, message);
-    vsnprintf(text, sizeof text, message ? message : "", args);
-    va_end(args);
+static void *load_real(void);
+static void attach_direct(Instance *inst, const char *text);
+
+/* A message of the slave, as plain text: pythonfmu passes the slave's message as the logger's
+ * format with no arguments, so a '%' in it is text (as a format it would read arguments that
+ * are not there); the direct path hands its messages on here too. */
+static void filter_text(Instance *inst, fmi2String name, fmi2Status status,
+                        fmi2String category, const char *text) {
+    if (category != NULL && strcmp(category, DIRECT_PATH_CATEGORY) == 0) {
+        if (inst != NULL) attach_direct(inst, text); /* the shim's own: never shown */
+        return;
+    }
     if (category != NULL && strcmp(category, INTERRUPT_CATEGORY) == 0) interrupt_reported = 1;
     /* a KeyboardInterrupt that reached pythonfmu (at the entry of a Python method, before the
      * slave's own handler is active) is fmi2Fatal there: the instance dies, the interrupt is
@@ -114,6 +134,42 @@ static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status
     if (status < fmi2Warning && !(inst->logging_on && category_on(inst, category))) return;
     inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
 }
+
+/* pythonfmu's logger callback. */
+static void filter_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                       fmi2String category, fmi2String message, ...) {
+    filter_text((Instance *)env, name, status, category, message ? message : "");
+}
+
+/* The direct path (direct_path.c). The slave names itself in DIRECT_PATH_CATEGORY when it is
+ * created (fmu_support/slave.py: its id(), CPython's address of the object); pythonfmu hands
+ * that message on at the call that flushes the slave's log right after fmi2Instantiate or
+ * fmi2Reset (flush_slave_log), while it holds the slave, and from then on fmi2SetReal,
+ * fmi2GetReal and fmi2DoStep call the slave's methods from here. Only the first naming message
+ * of that flush is taken: one at any other time (the slave's code, or whatever it runs, logging
+ * in that category) is dropped, so what the shim calls is the slave pythonfmu made. The
+ * environment variable EHSS_DIRECT_PATH=0 keeps every call on pythonfmu's path. */
+static void attach_direct(Instance *inst, const char *text) {
+    if (!inst->naming_open) return;
+    inst->naming_open = 0;
+    const char *off = getenv("EHSS_DIRECT_PATH");
+    if (off != NULL && strcmp(off, "0") == 0) return;
+    char *end = NULL;
+    unsigned long long address = strtoull(text, &end, 10);
+    if (end == text || *end != '\0') return;
+    if (direct_attach(&inst->direct, load_real(), address) != 0) direct_detach(&inst->direct);
+}
+
+/* A message of the slave's log queue, flushed by the direct path, as pythonfmu's logger hands
+ * it on (the shim's own callback; the instance name is the one pythonfmu was given). */
+static void direct_log(void *env, int status, const char *category, const char *message) {
+    Instance *inst = (Instance *)env;
+    filter_text(inst, inst->name, (fmi2Status)status, category, message);
+}
+
+/* The Python call of the direct path raised: what pythonfmu does then (the message logged with
+ * fmi2Fatal, the instance's Python objects released), and the instance is dead for the host. */
+static fmi2Status direct_fatal(Instance *inst, const char *message);
 
 static void set_categories(Instance *inst, size_t n, const fmi2String cats[]) {
     for (size_t i = 0; i < inst->n_categories; i++) free(inst->categories[i]);
@@ -127,7 +183,12 @@ static void set_categories(Instance *inst, size_t n, const fmi2String cats[]) {
         if (cats[i] != NULL) inst->categories[inst->n_categories++] = strdup(cats[i]);
 }
 
-static void *real_lib = NULL;
+static int python_released = 0; /* release_real ran: pythonfmu's Python state is gone */
+
+/* An instance the shim may call pythonfmu (and Python) for. */
+static int callable(const Instance *inst) {
+    return inst != NULL && !inst->dead && !python_released;
+}
 
 /* pythonfmu's binary (0.7) releases its global Python state twice at process exit: first the C++
  * static destructor of its shared_ptr, run by exit()'s handlers, then its destructor function
@@ -141,7 +202,11 @@ static void *real_lib = NULL;
  * loading the library: exit() runs it before that static destructor (handlers run last
  * registered first), and it also runs when the host unloads this shim. It empties the
  * shared_ptr, after which both the static destructor and the loader's second call find nothing
- * to release; an instance still alive keeps its own reference. */
+ * to release. It also finalizes the interpreter, and an instance still alive does not keep it:
+ * pythonfmu's fmi2Instantiate copies that shared_ptr's pointer, not the shared_ptr. So once the
+ * handler has run, the shim calls neither pythonfmu nor Python again: fmi2FreeInstance (a host
+ * that frees its instances from its own exit handler, registered before this one) frees only
+ * the shim's memory, every other call returns fmi2Error and fmi2Instantiate refuses. */
 typedef void FinalizeFn(void);
 
 static void release_real(void) {
@@ -149,12 +214,14 @@ static void release_real(void) {
     real_lib = NULL;
     if (lib == NULL) return;
     FinalizeFn *finalize = (FinalizeFn *)dlsym(lib, "finalizePythonInterpreter");
+    python_released = 1;
     if (finalize != NULL) finalize();
     dlclose(lib);
 }
 
 static void *load_real(void) {
     if (real_lib != NULL) return real_lib;
+    if (python_released) return NULL;
     Dl_info info;
     if (!dladdr((void *)&load_real, &info) || info.dli_fname == NULL) return NULL;
     char path[4096];
@@ -180,7 +247,7 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
 /* Forward a status-returning call on an instance, merging the status logged during it. */
 #define FORWARD_CALL(type, name, ...)                                     \
     Instance *inst = (Instance *)c;                                       \
-    if (inst == NULL || inst->dead) return fmi2Error;                     \
+    if (!callable(inst)) return fmi2Error;                                \
     REAL(type, name)                                                      \
     if (p_##name == NULL) return fmi2Error;                               \
     inst->reported = fmi2OK;                                              \
@@ -188,7 +255,11 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
     fmi2Status s = p_##name(__VA_ARGS__);                                 \
     inst->in_call = 0;                                                    \
     pass_on_interrupt();                                                  \
-    if (s == fmi2Fatal) { inst->dead = 1; return fmi2Error; }             \
+    if (s == fmi2Fatal) {                                                 \
+        direct_detach(&inst->direct);                                     \
+        inst->dead = 1;                                                   \
+        return fmi2Error;                                                 \
+    }                                                                     \
     return worst(s, inst->reported);
 
 #define FORWARD(type, name, ...) FORWARD_CALL(type, name, inst->inner, __VA_ARGS__)
@@ -196,6 +267,20 @@ static fmi2Status worst(fmi2Status a, int b) { return b > (int)a ? (fmi2Status)b
 
 EXPORT const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+/* A call that only flushes the slave's log queue: fmi2GetReal of no variable (pythonfmu builds
+ * an empty list, the slave returns one, nothing is set). The slave names itself while it is
+ * created, a call that flushes nothing (fmi2Instantiate, fmi2Reset): flushing right after it
+ * hands the name to the shim at once. It also keeps the queue empty when the host frees the
+ * instance: pythonfmu frees its logger before the slave, whose destructor flushes the queue
+ * into that freed logger (a crash when the queue holds a message). */
+static fmi2Status flush_slave_log(Instance *inst) {
+    REAL(fmi2GetReal, fmi2GetReal)
+    if (p_fmi2GetReal == NULL) return fmi2Error;
+    fmi2ValueReference none = 0;
+    fmi2Real nothing = 0.0;
+    return p_fmi2GetReal(inst->inner, &none, 0, &nothing);
+}
 
 static void free_instance(Instance *inst) {
     set_categories(inst, 0, NULL);
@@ -228,6 +313,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
         shim_log(callbacks, name, fmi2Error, "fmi2Instantiate: %s", why);
         return NULL;
     }
+    if (python_released) {
+        shim_log(callbacks, name, fmi2Error, "fmi2Instantiate: refused: the process is exiting "
+                 "(pythonfmu's Python interpreter has been finalized)");
+        return NULL;
+    }
     REAL(fmi2Instantiate, fmi2Instantiate)
     if (p_fmi2Instantiate == NULL) {
         shim_log(callbacks, name, fmi2Error,
@@ -238,6 +328,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     if (inst == NULL) return NULL;
     inst->name = strdup(name);
     inst->logging_on = loggingOn;
+    inst->last_successful_time = NAN;
     inst->host = *callbacks;
     inst->to_pythonfmu = *callbacks;
     inst->to_pythonfmu.logger = filter_log;
@@ -247,9 +338,17 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     inst->in_call = 1;
     inst->inner = p_fmi2Instantiate(name, type, guid, location, &inst->to_pythonfmu, visible,
                                     fmi2True);
+    inst->naming_open = 1;
+    fmi2Status flushed = inst->inner != NULL ? flush_slave_log(inst) : fmi2OK;
+    inst->naming_open = 0;
     inst->in_call = 0;
     pass_on_interrupt();
     if (inst->inner == NULL) {
+        free_instance(inst);
+        return NULL;
+    }
+    if (flushed == fmi2Fatal) { /* the slave died at once: as a failed instantiation */
+        direct_detach(&inst->direct);
         free_instance(inst);
         return NULL;
     }
@@ -259,11 +358,29 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
 EXPORT void fmi2FreeInstance(fmi2Component c) {
     Instance *inst = (Instance *)c;
     if (inst == NULL) return;
-    if (!inst->dead) {
+    if (!inst->dead && !python_released) {
+        direct_detach(&inst->direct);
         REAL(fmi2FreeInstance, fmi2FreeInstance)
         if (p_fmi2FreeInstance) p_fmi2FreeInstance(inst->inner);
     }
     free_instance(inst);
+}
+
+static fmi2Status direct_fatal(Instance *inst, const char *message) {
+    inst->in_call = 0;
+    filter_text(inst, inst->name, fmi2Fatal, NULL, message);
+    pass_on_interrupt();
+    inst->dead = 1;
+    /* pythonfmu releases the slave when its call raises; here it has not run, so freeing its
+     * instance does it (the shim never calls a dead instance again) */
+    REAL(fmi2FreeInstance, fmi2FreeInstance)
+    if (p_fmi2FreeInstance) p_fmi2FreeInstance(inst->inner);
+    return fmi2Error;
+}
+
+/* How many calls the direct path made on this instance (for tests; 0 when it is not taken). */
+EXPORT unsigned long ehssDirectPathCalls(fmi2Component c) {
+    return c == NULL ? 0 : ((Instance *)c)->direct.calls;
 }
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
@@ -272,7 +389,7 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
         ((Instance *)c)->logging_on = on;
         set_categories((Instance *)c, n, cats);
     }
-    /* pythonfmu logs everything, so the slave's statuses reach filter_log, which applies these */
+    /* pythonfmu logs everything, so the slave's statuses reach filter_text, which applies these */
     fmi2Boolean always = fmi2True;
     FORWARD(fmi2SetDebugLogging, fmi2SetDebugLogging, always, 0, NULL)
 }
@@ -287,11 +404,53 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     FORWARD0(fmi2ExitInitializationMode, fmi2ExitInitializationMode)
 }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD0(fmi2Terminate, fmi2Terminate) }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { FORWARD0(fmi2Reset, fmi2Reset) }
+static fmi2Status forward_reset(fmi2Component c) { FORWARD0(fmi2Reset, fmi2Reset) }
 
+EXPORT fmi2Status fmi2Reset(fmi2Component c) {
+    /* pythonfmu makes a new slave, which names itself: flushed at once */
+    Instance *inst = (Instance *)c;
+    if (!callable(inst)) return fmi2Error;
+    direct_detach(&inst->direct);
+    fmi2Status s = forward_reset(c);
+    if (inst->dead) return s;
+    inst->in_call = 1;
+    inst->naming_open = 1;
+    fmi2Status flushed = flush_slave_log(inst);
+    inst->naming_open = 0;
+    inst->in_call = 0;
+    pass_on_interrupt();
+    if (flushed == fmi2Fatal) {
+        direct_detach(&inst->direct);
+        inst->dead = 1;
+        return fmi2Error;
+    }
+    return worst(s, inst->reported);
+}
+
+/* The hot calls on the direct path: the same bracket as FORWARD_CALL around the slave's
+ * method (status merged, interrupt passed on, a Python exception fatal). */
+#define DIRECT_CALL(call)                                                              \
+    char fatal[4096];                                                                  \
+    inst->reported = fmi2OK;                                                           \
+    inst->in_call = 1;                                                                 \
+    int raised = call;                                                                 \
+    if (raised) return direct_fatal(inst, fatal);                                      \
+    inst->in_call = 0;                                                                 \
+    pass_on_interrupt();
+
+static fmi2Status forward_get_real(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                   fmi2Real v[]) {
+    FORWARD(fmi2GetReal, fmi2GetReal, vr, n, v)
+}
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               fmi2Real v[]) {
-    FORWARD(fmi2GetReal, fmi2GetReal, vr, n, v)
+    Instance *inst = (Instance *)c;
+    if (callable(inst) && inst->direct.self != NULL) {
+        DIRECT_CALL(direct_get_real(&inst->direct, vr, n, v, direct_log, inst, fatal,
+                                    sizeof fatal))
+        return worst(fmi2OK, inst->reported);
+    }
+    return forward_get_real(c, vr, n, v);
 }
 EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  fmi2Integer v[]) {
@@ -305,9 +464,19 @@ EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], 
                                 fmi2String v[]) {
     FORWARD(fmi2GetString, fmi2GetString, vr, n, v)
 }
+static fmi2Status forward_set_real(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                   const fmi2Real v[]) {
+    FORWARD(fmi2SetReal, fmi2SetReal, vr, n, v)
+}
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               const fmi2Real v[]) {
-    FORWARD(fmi2SetReal, fmi2SetReal, vr, n, v)
+    Instance *inst = (Instance *)c;
+    if (callable(inst) && inst->direct.self != NULL) {
+        DIRECT_CALL(direct_set_real(&inst->direct, vr, n, v, direct_log, inst, fatal,
+                                    sizeof fatal))
+        return worst(fmi2OK, inst->reported);
+    }
+    return forward_set_real(c, vr, n, v);
 }
 EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  const fmi2Integer v[]) {
@@ -388,7 +557,7 @@ EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi
 EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
                                           fmi2FMUstate *state) {
     Instance *inst = (Instance *)c;
-    if (inst == NULL || inst->dead) return fmi2Error;
+    if (!callable(inst)) return fmi2Error;
     const unsigned char *in = (const unsigned char *)bytes;
     const char *why = NULL;
     uint64_t inner = 0;
@@ -420,23 +589,77 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
                                                fmi2Real v[]) {
     FORWARD(fmi2GetRealOutputDerivatives, fmi2GetRealOutputDerivatives, vr, n, order, v)
 }
+/* pythonfmu's bookkeeping of a step, for fmi2GetRealStatus / fmi2GetBooleanStatus */
+static void track_step(Instance *inst, fmi2Status pythonfmu_status, fmi2Real t, fmi2Real h) {
+    if (pythonfmu_status == fmi2OK) {
+        inst->last_successful_time = t + h;
+    } else if (pythonfmu_status == fmi2Discard) {
+        inst->last_successful_time = t;
+        inst->wants_to_terminate = 1;
+    }
+}
+
+static fmi2Status forward_do_step(Instance *inst, fmi2Real t, fmi2Real h, fmi2Boolean prior) {
+    REAL(fmi2DoStep, fmi2DoStep)
+    if (p_fmi2DoStep == NULL) return fmi2Error;
+    inst->reported = fmi2OK;
+    inst->in_call = 1;
+    fmi2Status s = p_fmi2DoStep(inst->inner, t, h, prior);
+    inst->in_call = 0;
+    pass_on_interrupt();
+    if (s == fmi2Fatal) {
+        direct_detach(&inst->direct);
+        inst->dead = 1;
+        return fmi2Error;
+    }
+    track_step(inst, s, t, h);
+    return worst(s, inst->reported);
+}
+
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
-    FORWARD(fmi2DoStep, fmi2DoStep, t, h, noSetPrior)
+    Instance *inst = (Instance *)c;
+    if (!callable(inst)) return fmi2Error;
+    if (inst->direct.self == NULL) return forward_do_step(inst, t, h, noSetPrior);
+    int ok = 0;
+    DIRECT_CALL(direct_do_step(&inst->direct, t, h, &ok, direct_log, inst, fatal, sizeof fatal))
+    fmi2Status s = ok ? fmi2OK : fmi2Discard;
+    track_step(inst, s, t, h);
+    inst->direct_stepped = 1;
+    return worst(s, inst->reported);
 }
 EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(fmi2CancelStep, fmi2CancelStep) }
 EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
     FORWARD(fmi2GetStatus, fmi2GetStatus, k, v)
 }
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+static fmi2Status forward_real_status(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
     FORWARD(fmi2GetRealStatus, fmi2GetRealStatus, k, v)
+}
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    const Instance *inst = (const Instance *)c;
+    if (callable(inst) && inst->direct_stepped && k == fmi2LastSuccessfulTime) {
+        if (v == NULL) return fmi2Error;
+        *v = inst->last_successful_time; /* pythonfmu's copy missed the direct steps */
+        return fmi2OK;
+    }
+    return forward_real_status(c, k, v);
 }
 EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k,
                                        fmi2Integer *v) {
     FORWARD(fmi2GetIntegerStatus, fmi2GetIntegerStatus, k, v)
 }
+static fmi2Status forward_boolean_status(fmi2Component c, const fmi2StatusKind k,
+                                         fmi2Boolean *v) {
+    FORWARD(fmi2GetBooleanStatus, fmi2GetBooleanStatus, k, v)
+}
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k,
                                        fmi2Boolean *v) {
-    FORWARD(fmi2GetBooleanStatus, fmi2GetBooleanStatus, k, v)
+    const Instance *inst = (const Instance *)c;
+    if (callable(inst) && inst->direct_stepped && k == fmi2Terminated) {
+        if (v == NULL) return fmi2Error;
+        *v = inst->wants_to_terminate ? fmi2True : fmi2False;
+        return fmi2OK;
+    }
+    return forward_boolean_status(c, k, v);
 }
 EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
     FORWARD(fmi2GetStringStatus, fmi2GetStringStatus, k, v)
