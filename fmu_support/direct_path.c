@@ -240,6 +240,22 @@ static void drop_unkept(PyObj *list, PyObj *kept) {
     if (list != NULL && list != kept) py.DecRef(list);
 }
 
+/* The end of every direct call, under the GIL it releases: a NULL result is pythonfmu's fatal
+ * exception (returns -1), else the result is released and the slave's log flushed (returns 0). */
+static int finish(DirectSlave *d, PyObj *result, int gil, const char *what, DirectLogFn *log,
+                  void *env, char *fatal, size_t cap) {
+    int r = 0;
+    d->calls++;
+    if (result == NULL) {
+        r = fatal_exception(d, what, log, env, fatal, cap);
+    } else {
+        py.DecRef(result);
+        flush(d, log, env);
+    }
+    py.GILState_Release(gil);
+    return r;
+}
+
 int direct_set_real(DirectSlave *d, const unsigned vr[], size_t n, const double v[],
                     DirectLogFn *log, void *env, char *fatal, size_t cap) {
     int gil = py.GILState_Ensure();
@@ -251,16 +267,7 @@ int direct_set_real(DirectSlave *d, const unsigned vr[], size_t n, const double 
                                     : NULL;
     drop_unkept(vrs, d->set_list);
     if (values != NULL) py.DecRef(values);
-    d->calls++;
-    if (result == NULL) {
-        int r = fatal_exception(d, "[setReal] PyObject_CallMethod", log, env, fatal, cap);
-        py.GILState_Release(gil);
-        return r;
-    }
-    py.DecRef(result);
-    flush(d, log, env);
-    py.GILState_Release(gil);
-    return 0;
+    return finish(d, result, gil, "[setReal] PyObject_CallMethod", log, env, fatal, cap);
 }
 
 int direct_get_real(DirectSlave *d, const unsigned vr[], size_t n, double v[],
@@ -269,17 +276,9 @@ int direct_get_real(DirectSlave *d, const unsigned vr[], size_t n, double v[],
     PyObj *vrs = vr_list(&d->get_vr, &d->get_n, &d->get_list, vr, n);
     PyObj *result = vrs ? py.CallFunctionObjArgs(d->get_real, vrs, NULL) : NULL;
     drop_unkept(vrs, d->get_list);
-    d->calls++;
-    if (result == NULL) {
-        int r = fatal_exception(d, "[getReal] PyObject_CallMethod", log, env, fatal, cap);
-        py.GILState_Release(gil);
-        return r;
-    }
-    for (size_t i = 0; i < n; i++) v[i] = py.Float_AsDouble(py.List_GetItem(result, (long)i));
-    py.DecRef(result);
-    flush(d, log, env);
-    py.GILState_Release(gil);
-    return 0;
+    if (result != NULL)
+        for (size_t i = 0; i < n; i++) v[i] = py.Float_AsDouble(py.List_GetItem(result, (long)i));
+    return finish(d, result, gil, "[getReal] PyObject_CallMethod", log, env, fatal, cap);
 }
 
 int direct_do_step(DirectSlave *d, double t, double h, int *ok, DirectLogFn *log, void *env,
@@ -289,15 +288,6 @@ int direct_do_step(DirectSlave *d, double t, double h, int *ok, DirectLogFn *log
     PyObj *result = (pt && ph) ? py.CallFunctionObjArgs(d->do_step, pt, ph, NULL) : NULL;
     drop(&pt);
     drop(&ph);
-    d->calls++;
-    if (result == NULL) {
-        int r = fatal_exception(d, "[doStep] PyObject_CallMethod", log, env, fatal, cap);
-        py.GILState_Release(gil);
-        return r;
-    }
-    *ok = py.IsTrue(result) != 0; /* as static_cast<bool>: -1 counts as true */
-    py.DecRef(result);
-    flush(d, log, env);
-    py.GILState_Release(gil);
-    return 0;
+    if (result != NULL) *ok = py.IsTrue(result) != 0; /* as static_cast<bool>: -1 counts as true */
+    return finish(d, result, gil, "[doStep] PyObject_CallMethod", log, env, fatal, cap);
 }
