@@ -20,13 +20,16 @@ Each criterion runs the plant core and a controller core in the plain closed loo
 - analysis: the stable plant-gain range of the sampled loop with exact states
   (``sampled_gain_range``);
 - draws (only when asked for): the delay criterion on 17 plants within 2 % of Table 1's k_t
-  (with ``--stop 3``: the slow true-friction start is a draw over them);
+  (``--draw-parameters``: of other parameters too, each its own ensemble; the friction B, tau_c0,
+  tau_s0 together on 9 plants within 10 %);
 - frontier (only when asked for): the short probes of the frontier tables (``frontier``).
 
     .venv/bin/python scripts/arc_margins.py                       # every criterion, the default
     .venv/bin/python scripts/arc_margins.py --only analysis delay --set lam=500
     .venv/bin/python scripts/arc_margins.py --only gain --factors 1 2 --stop 4
     .venv/bin/python scripts/arc_margins.py --only draws --stop 3
+    .venv/bin/python scripts/arc_margins.py --only draws --stop 3 \
+        --draw-parameters k_t beta_e J V_t friction
     .venv/bin/python scripts/arc_margins.py --only frontier --set lam=500 --l-theta 6e7
 """
 
@@ -213,39 +216,53 @@ def delay(args: argparse.Namespace, gains: tuple) -> None:
         print(f"  {_label(s, c_f):<14} " + " | ".join(cells))
 
 
-# k_t factors of the near-nominal plants of the delay ensemble: within 2 % of Table 1
+# factors of the near-nominal plants of the delay ensembles: within 2 % of Table 1 (the friction
+# within 10 %)
 DRAW_FACTORS = tuple(0.98 + 0.0025 * i for i in range(17))
-K_T = _PLANT_DEFAULTS["k_t"]
+FRICTION_DRAW_FACTORS = tuple(0.9 + 0.025 * i for i in range(9))
+
+
+def draw_plants(parameter: str) -> list[tuple[float, dict[str, float]]]:
+    """The ensemble of ``parameter`` (a plant parameter, or ``friction``): (factor, plant)."""
+    if parameter == "friction":
+        return [(f, plant_variant("friction", f)) for f in FRICTION_DRAW_FACTORS]
+    return [(f, {parameter: _PLANT_DEFAULTS[parameter] * f}) for f in DRAW_FACTORS]
 
 
 def delay_draws(args: argparse.Namespace, gains: tuple) -> None:
-    """The delay criterion over near-nominal plants (k_t x 0.98-1.02, 17 plants): where a case's
-    maximum is a break-away from stiction, its Jacobi / Gauss-Seidel ratio is a draw over them."""
+    """The delay criterion over near-nominal plants (k_t x 0.98-1.02, 17 plants, and the
+    ensembles of ``--draw-parameters``): where a case's maximum is a break-away from stiction,
+    its Jacobi / Gauss-Seidel ratio is a draw over them."""
+    ensembles = {name: draw_plants(name) for name in args.draw_parameters}
     jobs = {
-        (s, c_f, f, order): Run(
-            "ARC", s, c_f, args.stop, order, int(order == "jacobi"), (("k_t", K_T * f),), gains
+        (name, s, c_f, f, order): Run(
+            "ARC", s, c_f, args.stop, order, int(order == "jacobi"), tuple(plant.items()), gains
         )
+        for name, plants in ensembles.items()
         for s, c_f in CASES
-        for f in DRAW_FACTORS
+        for f, plant in plants
         for order in ("gs", "jacobi")
     }
     res = run_all(list(jobs.values()), args.jobs)
-    print(
-        f"\ndelay draws: Jacobi (learned predictor) / Gauss-Seidel M_e on {len(DRAW_FACTORS)} "
-        f"plants k_t x {DRAW_FACTORS[0]:g}-{DRAW_FACTORS[-1]:g}, 0-{args.stop:g} s "
-        f"(limit {DELAY_RATIO})"
-    )
-    for s, c_f in CASES:
-        ratios = [
-            res[jobs[s, c_f, f, "jacobi"]][0] / res[jobs[s, c_f, f, "gs"]][0] for f in DRAW_FACTORS
-        ]
-        chatter = max(res[jobs[s, c_f, f, "jacobi"]][1] for f in DRAW_FACTORS)
-        above = sum(r > DELAY_RATIO for r in ratios)
+    for name, plants in ensembles.items():
+        factors = [f for f, _ in plants]
         print(
-            f"  {_label(s, c_f):<14} ratio {min(ratios):.2f}-{max(ratios):.2f}, median "
-            f"{float(np.median(ratios)):.2f}, above {DELAY_RATIO}: {above} of {len(ratios)}; "
-            f"chattering up to {chatter:.4f} V"
+            f"\ndelay draws: Jacobi (learned predictor) / Gauss-Seidel M_e on {len(plants)} "
+            f"plants {name} x {factors[0]:g}-{factors[-1]:g}, 0-{args.stop:g} s "
+            f"(limit {DELAY_RATIO})"
         )
+        for s, c_f in CASES:
+            ratios = [
+                res[jobs[name, s, c_f, f, "jacobi"]][0] / res[jobs[name, s, c_f, f, "gs"]][0]
+                for f in factors
+            ]
+            chatter = max(res[jobs[name, s, c_f, f, "jacobi"]][1] for f in factors)
+            above = sum(r > DELAY_RATIO for r in ratios)
+            print(
+                f"  {_label(s, c_f):<14} ratio {min(ratios):.2f}-{max(ratios):.2f}, median "
+                f"{float(np.median(ratios)):.2f}, above {DELAY_RATIO}: {above} of {len(ratios)}; "
+                f"chattering up to {chatter:.4f} V"
+            )
 
 
 def noise(args: argparse.Namespace, gains: tuple) -> None:
@@ -415,6 +432,13 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--stop-nominal", type=float, default=20.0, help="nominal [s] (20)")
     parser.add_argument("--factors", type=float, nargs="+", default=list(FACTORS))
+    parser.add_argument(
+        "--draw-parameters",
+        nargs="+",
+        choices=("k_t", "beta_e", "J", "V_t", "friction"),
+        default=["k_t"],
+        help="the ensembles of --only draws (k_t)",
+    )
     parser.add_argument(
         "--jacobi-compensation",
         type=int,
