@@ -1,12 +1,15 @@
-"""The cost of one FMI call on our FMUs, as the master makes it (fmpy's CDLL functions on
+"""The cost of one FMI call on our FMUs, as the master makes it (the FMU's functions without
+argtypes, ``ehss.cosim.master._unconverted``, on ctypes arguments converted once and
 preallocated ctypes arrays): fmi2SetReal of every input, fmi2DoStep of 1 ms and fmi2GetReal of
 every output, each timed alone, and "entry": fmi2SetReal on no instance, which the status shim
 refuses at once (what ctypes and the call into the shim cost). Not a test: docs/performance.md
 quotes it.
 
-``python -m tests.fmi_call_cost FMU [FMU ...] [--steps N] [--repeat R]`` prints, per FMU, the
-best over R runs of the median per call [us]. ``EHSS_DIRECT_PATH=0`` in the environment keeps
-the status shim's calls on pythonfmu's path (fmu_support/direct_path.c).
+``python -m tests.fmi_call_cost FMU [FMU ...] [--steps N] [--repeat R] [--binding B]`` prints,
+per FMU, the best over R runs of the median per call [us]. ``--binding fmpy`` makes the calls
+through fmpy's CDLL functions instead (their argtypes convert every argument on each call, as
+the master did before). ``EHSS_DIRECT_PATH=0`` in the environment keeps the status shim's calls
+on pythonfmu's path (fmu_support/direct_path.c).
 """
 
 from __future__ import annotations
@@ -19,8 +22,10 @@ import time
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from ehss.cosim.master import _unconverted
 
-def _medians(path: str, steps: int) -> dict[str, float]:
+
+def _medians(path: str, steps: int, binding: str) -> dict[str, float]:
     folder = extract(path)
     md = read_model_description(folder)
     fmu = FMU2Slave(
@@ -39,18 +44,29 @@ def _medians(path: str, steps: int) -> dict[str, float]:
     in_val = (ctypes.c_double * len(inputs))(*[float(v.start or 0.0) for v in inputs])
     out_vr = (ctypes.c_uint * len(outputs))(*[v.valueReference for v in outputs])
     out_val = (ctypes.c_double * len(outputs))()
-    dll, c = fmu.dll, fmu.component
-    set_real, get_real, do_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+    dll, c, h = fmu.dll, fmu.component, 1e-3
+    n_in, n_out = len(inputs), len(outputs)
+    if binding == "fmpy":
+        set_real, get_real, do_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+        t_arg, h_arg, no_set_prior, none = None, h, 1, None
+    else:
+        set_real, get_real, do_step = (
+            _unconverted(dll, name) for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
+        )
+        c, n_in, n_out = ctypes.c_void_p(c), ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
+        t_arg, h_arg = ctypes.c_double(0.0), ctypes.c_double(h)
+        no_set_prior, none = ctypes.c_int(1), ctypes.c_void_p(None)
     clock = time.perf_counter_ns
     times: dict[str, list[int]] = {"setReal": [], "doStep": [], "getReal": [], "entry": []}
-    n_in, n_out, h = len(inputs), len(outputs), 1e-3
     for k in range(steps):
+        if t_arg is not None:  # the master sets the time in place once a step
+            t_arg.value = k * h
         t = clock()
-        set_real(None, in_vr, n_in, in_val)  # no instance: the shim returns at once
+        set_real(none, in_vr, n_in, in_val)  # no instance: the shim returns at once
         t0 = clock()
         s1 = set_real(c, in_vr, n_in, in_val)
         t1 = clock()
-        s2 = do_step(c, k * h, h, 1)
+        s2 = do_step(c, k * h if t_arg is None else t_arg, h_arg, no_set_prior)
         t2 = clock()
         s3 = get_real(c, out_vr, n_out, out_val)
         t3 = clock()
@@ -70,9 +86,10 @@ def main() -> None:
     parser.add_argument("fmus", nargs="+")
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--binding", choices=("master", "fmpy"), default="master")
     args = parser.parse_args()
     for path in args.fmus:
-        runs = [_medians(path, args.steps) for _ in range(args.repeat)]
+        runs = [_medians(path, args.steps, args.binding) for _ in range(args.repeat)]
         best = {name: min(r[name] for r in runs) for name in runs[0]}
         print(path, " ".join(f"{name} {us:.2f}" for name, us in best.items()))
 

@@ -34,7 +34,7 @@ import time
 from collections import deque
 from collections.abc import Collection, Iterator, Mapping, Sequence
 from contextlib import ExitStack, contextmanager, suppress
-from ctypes import POINTER, c_double, c_uint
+from ctypes import CDLL, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -115,17 +115,21 @@ class _Instance:
         self._callbacks = logging_callbacks(self._logger)  # kept alive as long as the instance
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
         self.phase = "instantiated"
+        # the step's three calls, bound once without fmpy's argtypes: every argument is a
+        # ctypes object converted once (see _unconverted)
         dll = self.fmu.dll
-        self.c = self.fmu.component
-        self.get_real = dll.fmi2GetReal
-        self.set_real = dll.fmi2SetReal
-        self.do_step = dll.fmi2DoStep
+        self.c = c_void_p(self.fmu.component)
+        self.get_real = _unconverted(dll, "fmi2GetReal")
+        self.set_real = _unconverted(dll, "fmi2SetReal")
+        self.do_step = _unconverted(dll, "fmi2DoStep")
         # the exchange plan, set by _wire before the loop
         self.sampled = False  # recorded after its step (see the module docstring)
         self.out_n = 0  # variables read after each step, into its slice of the shared array
+        self.out_count = c_size_t(0)  # out_n as the calls' size_t
         self.out_vr: Any = None
         self.out_ptr: Any = None
         self.in_n = 0  # inputs set before each step, from the shared array
+        self.in_count = c_size_t(0)
         self.in_vr: Any = None
         self.in_src: np.ndarray | None = None  # where to gather them from, if not in place
         self.in_buf = np.empty(0)
@@ -190,6 +194,20 @@ class _Instance:
                 self.fmu.freeInstance()
         release_logging(self._callbacks)
         self.phase = "freed"
+
+
+def _unconverted(dll: CDLL, name: str) -> Any:
+    """The FMU's function ``name`` as a ctypes function without argtypes (restype c_int, the
+    fmi2Status), a new object beside fmpy's ``dll.<name>``.
+
+    fmpy's functions convert every argument through their argtypes on each call (a c_void_p,
+    c_size_t or c_double built per argument: about 0.6 us a call); this one passes the ctypes
+    objects it is given as they are, so every argument must be one already of the C type
+    (c_void_p, c_size_t, c_double, c_int, the arrays and pointers): a Python int would be
+    passed as a C int. Like fmpy's, it is a CDLL function: the GIL is released around the
+    call. fmpy's FMI call logging (``fmiCallLogger``) wraps only FMU2Slave's methods, which
+    the step loop has never called, so nothing of it is bypassed."""
+    return dll[name]  # CDLL.__getitem__: a fresh function object, argtypes None
 
 
 # -- plan of a run ------------------------------------------------------------------------
@@ -419,7 +437,7 @@ def _time_steps(inst: _Instance, n: int) -> np.ndarray:
     clock = time.perf_counter
     count = [0]
 
-    def timed(c: Any, t: float, h: float, no_set_prior: int) -> int:
+    def timed(c: Any, t: Any, h: Any, no_set_prior: Any) -> int:
         start = clock()
         status = call(c, t, h, no_set_prior)
         durations[count[0]] = clock() - start
@@ -460,7 +478,7 @@ def _initialize(
         if inst.out_n:
             _check(
                 inst,
-                inst.get_real(inst.c, inst.out_vr, inst.out_n, inst.out_ptr),
+                inst.get_real(inst.c, inst.out_vr, inst.out_count, inst.out_ptr),
                 "fmi2GetReal",
                 t0,
             )
@@ -500,6 +518,7 @@ def _wire(
         names = wanted[inst.name]
         lo = index[(inst.name, names[0])] if names else 0
         inst.out_n = len(names)
+        inst.out_count = c_size_t(inst.out_n)
         inst.out_vr = (c_uint * max(1, len(names)))(*[inst.real_vr(v, "record") for v in names])
         inst.out_ptr = vals[lo:].ctypes.data_as(POINTER(c_double))
         feeds = sorted(
@@ -507,6 +526,7 @@ def _wire(
             key=lambda c: index[(c.start_element, c.start_connector)],
         )
         inst.in_n = len(feeds)
+        inst.in_count = c_size_t(inst.in_n)
         inst.in_vr = (c_uint * max(1, len(feeds)))(
             *[inst.real_vr(c.end_connector, "connection") for c in feeds]
         )
@@ -592,43 +612,48 @@ def _loop(
             inst.in_buf,
             inst.set_real,
             inst.in_vr,
+            inst.in_count,
             inst.in_ptr,
             inst.do_step,
             inst.out_n if gs else 0,
             inst.get_real,
             inst.out_vr,
+            inst.out_count,
             inst.out_ptr,
         )
         for inst in instances
     ]
     reads = [
-        (inst, inst.c, inst.get_real, inst.out_vr, inst.out_n, inst.out_ptr)
+        (inst, inst.c, inst.get_real, inst.out_vr, inst.out_count, inst.out_ptr)
         for inst in instances
         if inst.out_n and not gs
     ]
+    # doStep's arguments as the C types: the time set in place each step, h and fmi2True
+    t_arg, h_arg, no_set_prior = c_double(t0), c_double(h), c_int(1)
     with tqdm(
         total=n, unit="step", delay=1.0, disable=disable, file=sys.stderr, leave=False
     ) as bar:
         for k in range(n):
             t = t0 + k * h
+            t_arg.value = t
             for entry in plan:
-                (inst, c, in_n, src, buf, set_real, in_vr, in_ptr, do_step, out_n, get_real,
-                 out_vr, out_ptr) = entry  # fmt: skip
+                (inst, c, in_n, src, buf, set_real, in_vr, in_count, in_ptr, do_step, out_n,
+                 get_real, out_vr, out_count, out_ptr) = entry  # fmt: skip
                 if in_n:
                     if src is not None:
                         take(src, None, buf)
-                    status = set_real(c, in_vr, in_n, in_ptr)
+                    status = set_real(c, in_vr, in_count, in_ptr)
                     if status > 1:
                         raise _StepFailure(k, inst.failure("fmi2SetReal", t, status))
-                status = do_step(c, t, h, 1)
+                status = do_step(c, t_arg, h_arg, no_set_prior)
                 if status > 1:
                     raise _StepFailure(k, inst.failure("fmi2DoStep", t, status))
                 if out_n:
-                    status = get_real(c, out_vr, out_n, out_ptr)
+                    status = get_real(c, out_vr, out_count, out_ptr)
                     if status > 1:
                         raise _StepFailure(k, inst.failure("fmi2GetReal", t, status))
-            for inst, c, get_real, out_vr, out_n, out_ptr in reads:  # Jacobi: after every step
-                status = get_real(c, out_vr, out_n, out_ptr)
+            for inst, c, get_real, out_vr, out_count, out_ptr in reads:  # Jacobi: after each step
+                status = get_real(c, out_vr, out_count, out_ptr)
                 if status > 1:
                     raise _StepFailure(k, inst.failure("fmi2GetReal", t, status))
             raw[k + 1] = vals

@@ -14,7 +14,8 @@ from ehss.cosim.master import _loop, _wire
 
 class _FakeInstance:
     """Stands for an instantiated FMU: outputs out_i = 100 * (its step count) + i, and every
-    fmi2SetReal noted as {input name: value}."""
+    fmi2SetReal noted as {input name: value}. Its calls take the ctypes arguments the master
+    passes to the FMU's functions (the counts as c_size_t)."""
 
     def __init__(self, name: str, outputs: list[str], inputs: list[str]) -> None:
         self.name = name
@@ -24,16 +25,16 @@ class _FakeInstance:
         self.seen: list[dict[str, float]] = []
         self.c = None
 
-        def set_real(c: Any, vr: Any, n: int, ptr: Any) -> int:
-            self.seen.append({self.names[vr[i]]: ptr[i] for i in range(n)})
+        def set_real(c: Any, vr: Any, n: Any, ptr: Any) -> int:
+            self.seen.append({self.names[vr[i]]: ptr[i] for i in range(n.value)})
             return 0
 
-        def do_step(c: Any, t: float, h: float, no_set_prior: int) -> int:
+        def do_step(c: Any, t: Any, h: Any, no_set_prior: Any) -> int:
             self.n_steps += 1
             return 0
 
-        def get_real(c: Any, vr: Any, n: int, ptr: Any) -> int:
-            for i in range(n):
+        def get_real(c: Any, vr: Any, n: Any, ptr: Any) -> int:
+            for i in range(n.value):
                 ptr[i] = 100.0 * self.n_steps + vr[i] + (1000.0 if name == "b" else 0.0)
             return 0
 
@@ -50,7 +51,7 @@ def _run(instances: list[_FakeInstance], vals: np.ndarray, order: str, n: int) -
     """The first read after initialization, then n steps."""
     for inst in instances:
         if inst.out_n:
-            inst.get_real(inst.c, inst.out_vr, inst.out_n, inst.out_ptr)
+            inst.get_real(inst.c, inst.out_vr, inst.out_count, inst.out_ptr)
     _loop(instances, vals, np.empty((n + 1, len(vals))), order, 1e-3, 0.0, n, True, [0], [False])
 
 
