@@ -163,13 +163,16 @@ class DormandPrince:
         t = t0
         switches = 0
         h_next = h
-        budget = TRIALS_BASE + round(TRIALS_PER_SECOND * (t1 - t0))
-        trials_left = budget
+        trials = 0  # the work limit, budget below, is at least TRIALS_BASE: formed past that
         k_start = None  # the derivative at (t, y) when known: after a rejection, or FSAL
+        # min, max written out as comparisons below: the same value (both operands finite)
         while t1 - t > ROOT_TIME_TOL:
-            h = min(h_next, t1 - t)
-            trials_left -= 1
-            if trials_left < 0:
+            rest = t1 - t
+            h = rest if rest < h_next else h_next  # min(h_next, t1 - t)
+            trials += 1
+            if trials > TRIALS_BASE and trials > (
+                budget := TRIALS_BASE + round(TRIALS_PER_SECOND * (t1 - t0))
+            ):
                 raise FloatingPointError(
                     f"plant integrator: gave up at t = {t!r} s after "
                     f"{budget} internal steps in one "
@@ -187,7 +190,11 @@ class DormandPrince:
                     )
                 continue
             # accepted: grow the next step by the standard controller
-            grow = 5.0 if err < 1e-10 else min(5.0, 0.9 * err**-0.2)
+            if err < 1e-10:
+                grow = 5.0
+            else:
+                grow = 0.9 * err**-0.2
+                grow = grow if grow < 5.0 else 5.0  # min(5.0, 0.9 err^-0.2)
             if sys.switching_function(t + h, y_new, mode) < 0.0:
                 switches += 1
                 if switches > MAX_SWITCHES_PER_CALL:
@@ -205,7 +212,8 @@ class DormandPrince:
             y = y_new
             k_start = k_end  # first same as last: the derivative at the new (t, y)
             # the last step of a call is often cut short by t1: don't let it shrink the memory
-            h_next = max(h_next, h * grow) if h < h_next else h * grow
+            h_grown = h * grow
+            h_next = (h_grown if h_grown > h_next else h_next) if h < h_next else h_grown
         return y, mode, h_next
 
     def _locate_switch(

@@ -70,6 +70,8 @@ class EhssPlant:
         self._d2_pressure = p["J"] / p["D_m"] * p["d2_amplitude"]  # x3' = (D_m/J) p_L'
         self._static_friction = p["tau_c0"] + p["tau_s0"]
         self._smooth = p["c_f"] > 0.0
+        self._u_max = p["u_max"]
+        self.noisy = p["theta_noise"] > 0.0 or p["p_L_noise"] > 0.0  # else measurement is exact
         # what ``derivative`` reads, in one tuple: one attribute lookup and an unpacking per
         # call instead of 17 lookups (the same values, so the same arithmetic)
         self._rhs_coef = (
@@ -108,7 +110,7 @@ class EhssPlant:
 
     def saturate(self, u: float) -> float:
         """The servo valve's input limit |u| <= u_max; out-of-range inputs are clipped."""
-        u_max = self.params["u_max"]
+        u_max = self._u_max
         return u_max if u > u_max else -u_max if u < -u_max else u
 
     def driving_torque(self, t: float, p_L: float) -> float:
@@ -182,7 +184,8 @@ class EhssPlant:
                     )
         ps = self._P_s
         self.theta, self.omega = theta, omega
-        self.p_L = min(ps, max(-ps, p_L))
+        # min(ps, max(-ps, p_L)) written out (the same value: p_L is finite here)
+        self.p_L = ps if p_L >= ps else -ps if p_L <= -ps else p_L
 
     def switching_function(self, t: float, state: tuple[float, float, float], mode: int) -> float:
         """Positive while mode ``mode`` is valid, crossing zero at its end.

@@ -42,7 +42,11 @@ class EhssPlantSlave(TableSlave):
         self.core.step(t, h, self.u)
 
     def publish(self) -> None:
-        self.theta, self.p_L = self.core.measurement(self.current_time)
-        self.omega = self.core.omega
-        self.theta_true = self.core.theta
-        self.u_applied = self.core.u_applied
+        core = self.core
+        if core.noisy:
+            self.theta, self.p_L = core.measurement(self.current_time)
+        else:  # what measurement returns without noise, without forming the time
+            self.theta, self.p_L = core.theta, core.p_L
+        self.omega = core.omega
+        self.theta_true = core.theta
+        self.u_applied = core.u_applied

@@ -1,0 +1,290 @@
+"""Where the plant FMU's doStep goes, part by part, in the ARC slow loop.
+
+The ARC loop's command u (``fmus/arc_slow.ssp``, Gauss-Seidel, ``--stop`` s) is recorded once
+and replayed, one value per 1 ms step, into a fresh plant per pass; each pass times one layer of
+the same trajectory per step with ``perf_counter_ns`` (the replay is deterministic, so every
+pass steps through the same states):
+
+- ``FMI doStep``: the plant FMU's fmi2DoStep as the master calls it (``ehss.cosim.master``'s
+  binding), timed around the call as ``ehss bench`` times it;
+- ``slave do_step``: the slave's Python method (``plant_fmu/slave.py`` on ``fmu_support/slave.py``)
+  in this process, without the FMU;
+- its parts, called one by one as ``TableSlave._step`` calls them: ``advance`` (the core's
+  step), ``publish``, the finiteness check of the outputs;
+- the core's step (``plant_fmu/model.py``) and the integrator's ``integrate`` inside it
+  (``plant_fmu/integrator.py``); the run's trial steps replayed on the plant and on a
+  right-hand side that returns a constant: the right-hand side's own work per trial, and the
+  stages' arithmetic with the calls.
+
+Prints the median per step [us] of each, best of ``--repeat`` rounds (every pass once per
+round, the order rotated), and the differences that
+make the breakdown (the FMI call's own cost, do_step's checks, the step's code around
+``integrate``).
+
+    .venv/bin/python scripts/plant_step_profile.py [--stop 10] [--repeat 5]
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import statistics
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from study_runner import study_parser
+
+from ehss.components.packages import load_table
+from ehss.cosim.fmu_instance import instance
+from ehss.cosim.master import _unconverted, simulate_ssp
+from fmu_support.slave import _NS
+from plant_fmu.integrator import DormandPrince
+from plant_fmu.model import EhssPlant
+from plant_fmu.slave import EhssPlantSlave
+
+H = 1e-3
+clock = time.perf_counter_ns
+
+
+def _median_us(ns: list[int]) -> float:
+    return statistics.median(ns) / 1e3
+
+
+def fmi_pass(u: np.ndarray, plant: dict[str, float]) -> float:
+    """fmi2DoStep of the plant FMU through the master's binding, timed around the call."""
+    times = []
+    with instance(Path("fmus/EhssPlant.fmu"), "plant") as fmu:
+        fmu.initialize(**plant)
+        dll = fmu.fmu.dll
+        set_real, do_step = _unconverted(dll, "fmi2SetReal"), _unconverted(dll, "fmi2DoStep")
+        c, one = ctypes.c_void_p(fmu.fmu.component), ctypes.c_size_t(1)
+        vr, value = (ctypes.c_uint * 1)(fmu.vr["u"]), (ctypes.c_double * 1)()
+        t_arg, h_arg, true = ctypes.c_double(0.0), ctypes.c_double(H), ctypes.c_int(1)
+        perf = time.perf_counter
+        for k in range(len(u)):
+            value[0] = u[k]
+            t_arg.value = k * H
+            if set_real(c, vr, one, value):
+                raise RuntimeError(f"fmi2SetReal failed at step {k}")
+            start = perf()
+            status = do_step(c, t_arg, h_arg, true)
+            times.append(round((perf() - start) * 1e9))
+            if status:
+                raise RuntimeError(f"fmi2DoStep failed at step {k}: {fmu.messages[-1:]}")
+    return _median_us(times)
+
+
+def _slave(plant: dict[str, float]) -> EhssPlantSlave:
+    slave = EhssPlantSlave(instance_name="probe", resources="/tmp", visible=False, logger=None)
+    slave.setup_experiment(0.0, None, None)
+    slave.enter_initialization_mode()
+    for name, value in plant.items():
+        setattr(slave, name, value)
+    slave.exit_initialization_mode()
+    return slave
+
+
+def slave_pass(u: np.ndarray, plant: dict[str, float]) -> float:
+    """The slave's do_step, in this process."""
+    slave, times = _slave(plant), []
+    vr = [v.value_reference for v in slave.vars.values() if v.name == "u"]
+    for k in range(len(u)):
+        slave.set_real(vr, [float(u[k])])
+        start = clock()
+        slave.do_step(k * H, H)
+        times.append(clock() - start)
+    return _median_us(times)
+
+
+def parts_pass(u: np.ndarray, plant: dict[str, float]) -> dict[str, float]:
+    """What TableSlave._step calls, one by one: advance, publish, the outputs' check."""
+    slave = _slave(plant)
+    times: dict[str, list[int]] = {"advance": [], "publish": [], "outputs check": []}
+    outputs, finite = slave._outputs, math.isfinite
+    for k in range(len(u)):
+        slave.u = float(u[k])
+        start_ns = round(k * H * _NS)
+        end_ns = round((k * H + H) * _NS)
+        t0 = start_ns / _NS
+        a = clock()
+        slave.advance(t0, end_ns / _NS - t0)
+        b = clock()
+        slave._next_ns = end_ns
+        slave.publish()
+        c = clock()
+        finite(sum(outputs(slave)))
+        d = clock()
+        times["advance"].append(b - a)
+        times["publish"].append(c - b)
+        times["outputs check"].append(d - c)
+    return {name: _median_us(ns) for name, ns in times.items()}
+
+
+class _TimedSolver(DormandPrince):
+    """The plant's integrator with each integrate call timed and its evaluations counted."""
+
+    def __init__(self, solver: DormandPrince, times: list[int]) -> None:
+        super().__init__(solver.rel_tol, solver.abs_tol)
+        self.times = times
+
+    def integrate(self, *args: Any) -> Any:
+        start = clock()
+        result = super().integrate(*args)
+        self.times.append(clock() - start)
+        return result
+
+
+def core_pass(u: np.ndarray, plant: dict[str, float]) -> dict[str, float]:
+    """The core's step, and the integrate call inside it (its timer's own cost taken off)."""
+    core, step_ns, integrate_ns = EhssPlant(**plant), [], []
+    timed = EhssPlant(**plant)
+    timed._solver = _TimedSolver(timed._solver, integrate_ns)
+    empty = []
+    for k in range(len(u)):
+        t, uk = k * H, float(u[k])
+        a = clock()
+        core.step(t, H, uk)
+        b = clock()
+        step_ns.append(b - a)
+        timed.step(t, H, uk)
+        c = clock()
+        empty.append(clock() - c)
+    overhead = statistics.median(empty)
+    return {
+        "core step": _median_us(step_ns),
+        "integrate": _median_us([n - overhead for n in integrate_ns]),
+    }
+
+
+class _ConstantRhs:
+    """Stands for the plant in a trial: a right-hand side that returns a constant."""
+
+    @staticmethod
+    def derivative(
+        t: float, theta: float, omega: float, p_L: float, u: float, mode: int
+    ) -> tuple[float, float, float]:
+        return 0.5, -0.25, 1e3
+
+
+def trial_split(u: np.ndarray, plant: dict[str, float]) -> dict[str, float]:
+    """The integrator's trial steps of the run, recorded, then replayed twice: on the plant,
+    and on a right-hand side that returns a constant at once (the same calls and the same
+    stage arithmetic: float operations cost the same whatever the values). Per trial [us]; the
+    difference is the right-hand side's own work (seven evaluations, or six with the first
+    stage given); the median of the trials, its timer's own cost taken off."""
+    core = EhssPlant(**plant)
+    solver, trials = core._solver, []
+    trial = solver.trial
+
+    def recording(*args: Any) -> Any:
+        trials.append(args)
+        return trial(*args)
+
+    solver.trial = recording  # type: ignore[method-assign]
+    per_step, evaluations = [], [0]
+    derivative = core.derivative
+
+    def counted(*args: Any) -> Any:
+        evaluations[0] += 1
+        return derivative(*args)
+
+    core.derivative = counted  # type: ignore[method-assign]
+    for k in range(len(u)):
+        before = len(trials)
+        core.step(k * H, H, float(u[k]))
+        per_step.append(len(trials) - before)
+    del core.derivative  # the plant's own method again
+    # 2,000 trials spread over the run, replayed 5 times (a sample that stays in the cache)
+    sample = [a[1:] for a in trials[:: max(1, len(trials) // 2000)]] * 5
+    stub = _ConstantRhs()
+    cost, empty = {}, []
+    for name, system in (("plant", core), ("constant", stub)):
+        times = []
+        for args in sample:
+            start = clock()
+            trial(system, *args)
+            times.append(clock() - start)
+            start = clock()
+            empty.append(clock() - start)
+        cost[name] = (statistics.median(times) - statistics.median(empty)) / 1e3
+    return {
+        "trials per step (median)": statistics.median(per_step),
+        "trials per step (mean)": statistics.mean(per_step),
+        "evaluations per step (mean)": evaluations[0] / len(u),
+        "trial": cost["plant"],
+        "trial, constant right-hand side": cost["constant"],
+    }
+
+
+def _best(results: list[Any]) -> Any:
+    if isinstance(results[0], dict):
+        return {k: min(r[k] for r in results) for k in results[0]}
+    if isinstance(results[0], tuple):
+        return tuple(min(r[i] for r in results) for i in range(len(results[0])))
+    return min(results)
+
+
+def rounds(repeat: int, passes: dict[str, Callable[[], Any]]) -> dict[str, Any]:
+    """Every pass once per round, the order rotated from round to round (the load of a shared
+    machine drifts within seconds); the best of the rounds per pass."""
+    names = list(passes)
+    results: dict[str, list[Any]] = {name: [] for name in names}
+    for r in range(repeat):
+        for name in names[r % len(names) :] + names[: r % len(names)]:
+            results[name].append(passes[name]())
+    return {name: _best(values) for name, values in results.items()}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = study_parser(__doc__, stop=10.0)
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args(argv)
+    run = simulate_ssp(Path("fmus/arc_slow.ssp"), stop=args.stop, record=["ctrl.u"], quiet=True)
+    u = np.asarray(run["ctrl.u"], dtype=float)
+    plant = {k: float(v) for k, v in load_table()["scenarios"]["slow"]["plant"].items()}
+    best = rounds(
+        args.repeat,
+        {
+            "fmi": lambda: fmi_pass(u, plant),
+            "slave": lambda: slave_pass(u, plant),
+            "parts": lambda: parts_pass(u, plant),
+            "core": lambda: core_pass(u, plant),
+            "trial": lambda: trial_split(u, plant),
+        },
+    )
+    fmi, slave, parts, core = best["fmi"], best["slave"], best["parts"], best["core"]
+    split = best["trial"]
+    inside = sum(parts.values())
+    rhs_own = split["trial"] - split["trial, constant right-hand side"]
+    print(f"ARC slow loop's u, 0-{args.stop:g} s; median per step [us], best of {args.repeat}")
+    print("| part | us |")
+    print("| --- | ---: |")
+    rows = [
+        ("FMI doStep (master's binding)", fmi),
+        ("  the FMI call itself (FMI doStep - slave do_step)", fmi - slave),
+        ("slave do_step", slave),
+        ("  do_step's checks (do_step - its parts)", slave - inside),
+        ("  advance (the core's step, through the slave)", parts["advance"]),
+        ("  publish", parts["publish"]),
+        ("  outputs check", parts["outputs check"]),
+        ("core step", core["core step"]),
+        ("  step's code around integrate", core["core step"] - core["integrate"]),
+        ("  integrate", core["integrate"]),
+        ("one trial step (DOPRI5, 6-7 evaluations)", split["trial"]),
+        ("  the right-hand side's own work (trial - trial on a constant one)", rhs_own),
+        ("  the stages' arithmetic and the calls", split["trial, constant right-hand side"]),
+    ]
+    for label, us in rows:
+        print(f"| {label} | {us:.2f} |")
+    print(
+        f"trials per step: median {split['trials per step (median)']:g}, mean "
+        f"{split['trials per step (mean)']:.2f}; right-hand-side evaluations per step: mean "
+        f"{split['evaluations per step (mean)']:.2f}"
+    )
+
+
+if __name__ == "__main__":
+    main()
