@@ -45,9 +45,11 @@ TRIALS_PER_SECOND = 5e6
 
 
 class SwitchedSystem(Protocol):
-    def derivative(
-        self, t: float, theta: float, omega: float, p_L: float, u: float, mode: int
-    ) -> State: ...
+    """State (theta, omega, p_L). The derivative does not depend on the first component (the
+    plant's position enters none of eqs. (1)-(10)), so it is not an argument and the stages'
+    first components are never formed: only their derivatives enter the result."""
+
+    def derivative(self, t: float, omega: float, p_L: float, u: float, mode: int) -> State: ...
 
     def switching_function(self, t: float, state: State, mode: int) -> float: ...
 
@@ -77,17 +79,17 @@ class DormandPrince:
         ``k1``, the derivative at (t, y) when the caller has it (the same start after a
         rejection, or the last stage of the step before: first same as last), saves one
         evaluation. Every stage is kept in local floats: the same arithmetic, in the same order,
-        as the tableau written with tuples."""
+        as the tableau written with tuples; the stages' first components, which the derivative
+        does not read (``SwitchedSystem``), are not formed."""
         f = sys.derivative
         y0, y1, y2 = y
         if k1 is None:
-            k1 = f(t, y0, y1, y2, u, mode)
+            k1 = f(t, y1, y2, u, mode)
         a0, a1, a2 = k1
         ha = h * A21
-        b0, b1, b2 = f(t + C2 * h, y0 + ha * a0, y1 + ha * a1, y2 + ha * a2, u, mode)
+        b0, b1, b2 = f(t + C2 * h, y1 + ha * a1, y2 + ha * a2, u, mode)
         c0, c1, c2 = f(
             t + C3 * h,
-            y0 + h * (A31 * a0 + A32 * b0),
             y1 + h * (A31 * a1 + A32 * b1),
             y2 + h * (A31 * a2 + A32 * b2),
             u,
@@ -95,7 +97,6 @@ class DormandPrince:
         )
         d0, d1, d2 = f(
             t + C4 * h,
-            y0 + h * (A41 * a0 + A42 * b0 + A43 * c0),
             y1 + h * (A41 * a1 + A42 * b1 + A43 * c1),
             y2 + h * (A41 * a2 + A42 * b2 + A43 * c2),
             u,
@@ -103,7 +104,6 @@ class DormandPrince:
         )
         e0, e1, e2 = f(
             t + C5 * h,
-            y0 + h * (A51 * a0 + A52 * b0 + A53 * c0 + A54 * d0),
             y1 + h * (A51 * a1 + A52 * b1 + A53 * c1 + A54 * d1),
             y2 + h * (A51 * a2 + A52 * b2 + A53 * c2 + A54 * d2),
             u,
@@ -112,7 +112,6 @@ class DormandPrince:
         t1 = t + h
         g0, g1, g2 = f(
             t1,
-            y0 + h * (A61 * a0 + A62 * b0 + A63 * c0 + A64 * d0 + A65 * e0),
             y1 + h * (A61 * a1 + A62 * b1 + A63 * c1 + A64 * d1 + A65 * e1),
             y2 + h * (A61 * a2 + A62 * b2 + A63 * c2 + A64 * d2 + A65 * e2),
             u,
@@ -121,7 +120,7 @@ class DormandPrince:
         n0 = y0 + h * (B1 * a0 + B3 * c0 + B4 * d0 + B5 * e0 + B6 * g0)
         n1 = y1 + h * (B1 * a1 + B3 * c1 + B4 * d1 + B5 * e1 + B6 * g1)
         n2 = y2 + h * (B1 * a2 + B3 * c2 + B4 * d2 + B5 * e2 + B6 * g2)
-        k7 = f(t1, n0, n1, n2, u, mode)
+        k7 = f(t1, n1, n2, u, mode)
         l0, l1, l2 = k7
         rtol = self.rel_tol
         s0, s1, s2 = self.abs_tol

@@ -118,9 +118,10 @@ class EhssPlant:
         return self.params["D_m"] * p_L + self.params["J"] * self.disturbances(t)[0]
 
     def derivative(
-        self, t: float, theta: float, omega: float, p_L: float, u: float, mode: int | None
+        self, t: float, omega: float, p_L: float, u: float, mode: int | None
     ) -> tuple[float, float, float]:
-        """The state derivative of the module docstring in friction mode ``mode``.
+        """The state derivative (theta', omega', p_L') of the module docstring in friction mode
+        ``mode``; theta enters none of eqs. (1)-(10), so it is not an argument.
 
         Pressure, eqs. (6)-(9) with d2 of (61): p_L' = (4 beta_e/V_t)(k_t u sqrt(P_s - sgn(u)
         p_L) - q_L - D_m omega) + (J/D_m) d2, held inside |p_L| <= P_s. Friction: eq. (3) in

@@ -164,7 +164,7 @@ class _ConstantRhs:
 
     @staticmethod
     def derivative(
-        t: float, theta: float, omega: float, p_L: float, u: float, mode: int
+        t: float, omega: float, p_L: float, u: float, mode: int
     ) -> tuple[float, float, float]:
         return 0.5, -0.25, 1e3
 

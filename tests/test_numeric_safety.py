@@ -98,7 +98,7 @@ def test_a_non_finite_output_within_the_domains_is_an_error_naming_the_fmu_and_o
 
 def test_a_nan_error_estimate_is_a_rejection_not_an_accepted_step() -> None:
     class NanSystem:
-        def derivative(self, t, theta, omega, p_L, u, mode):  # noqa: ANN001, ANN202
+        def derivative(self, t, omega, p_L, u, mode):  # noqa: ANN001, ANN202
             return math.nan, 0.0, 0.0
 
         def switching_function(self, t, state, mode):  # noqa: ANN001, ANN202
@@ -123,17 +123,18 @@ def test_a_nan_pressure_is_never_clamped_into_a_bound() -> None:
 
 
 class StiffSystem:
-    """y' = -rate y on every component: stable, and stiff for an explicit method. Counts its
-    evaluations and stops the test (instead of hanging) if the integrator does not give up."""
+    """theta' = omega, and y' = -rate y on the two others: stable, and stiff for an explicit
+    method. Counts its evaluations and stops the test (instead of hanging) if the integrator
+    does not give up."""
 
     def __init__(self, rate: float, budget: int) -> None:
         self.rate, self.calls, self.budget = rate, 0, budget
 
-    def derivative(self, t, theta, omega, p_L, u, mode):  # noqa: ANN001, ANN201
+    def derivative(self, t, omega, p_L, u, mode):  # noqa: ANN001, ANN201
         self.calls += 1
         if self.calls > self.budget:
             raise RuntimeError(f"the integrator did not give up within {self.budget} evaluations")
-        return -self.rate * theta, -self.rate * omega, -self.rate * p_L
+        return omega, -self.rate * omega, -self.rate * p_L
 
     def switching_function(self, t, state, mode):  # noqa: ANN001, ANN201
         return 1.0
@@ -153,7 +154,8 @@ def test_a_moderately_stiff_system_still_integrates() -> None:
     system = StiffSystem(1e6, budget=2_000_000)
     solver = DormandPrince(1e-6, (1e-6, 1e-6, 10.0))
     y, _, _ = solver.integrate(system, 0.0, 1e-3, (1.0, 1.0, 1.0), 0.0, 1, 1e-4)
-    assert abs(y[0] - math.exp(-1e3)) < 1e-6
+    assert abs(y[1] - math.exp(-1e3)) < 1e-6  # omega = exp(-rate t)
+    assert abs(y[0] - (1.0 + (1.0 - math.exp(-1e3)) / 1e6)) < 1e-6  # theta = 1 + its integral
 
 
 @pytest.mark.parametrize(

@@ -54,7 +54,7 @@ def test_smooth_friction_agrees_with_an_independent_integrator() -> None:
         t, h = snapped_interval(k * H, H)
         u = plant.saturate(u_test(k * H))
         sol = solve_ivp(
-            lambda tt, yy, u=u: plant.derivative(tt, yy[0], yy[1], yy[2], u, 1),
+            lambda tt, yy, u=u: plant.derivative(tt, yy[1], yy[2], u, 1),
             (t, t + h),
             y,
             method="DOP853",

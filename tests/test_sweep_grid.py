@@ -81,7 +81,7 @@ def test_the_gain_factor_scales_g2_of_eq_12_by_the_factor(
     assert values["beta_e"] == pytest.approx(NOMINAL["beta_e"] * factor**beta_e, rel=1e-14)
 
     def pressure_rate(plant: EhssPlant, u: float, omega: float) -> float:
-        return plant.derivative(0.0, 0.0, omega, 0.0, u, 1)[2]  # t = 0: d2(t) = 0
+        return plant.derivative(0.0, omega, 0.0, u, 1)[2]  # t = 0: d2(t) = 0
 
     nominal, scaled = EhssPlant(), EhssPlant(k_t=values["k_t"], beta_e=values["beta_e"])
     # at rest, p_L = 0 (no leakage, no motion): p_L' = (4 beta_e / V_t) k_t sqrt(P_s) u, i.e. g2 u
