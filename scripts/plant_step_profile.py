@@ -1,14 +1,15 @@
 """Where the plant FMU's doStep goes, part by part, in the ARC slow loop.
 
-The ARC loop's command u (``fmus/arc_slow.ssp``, Gauss-Seidel, ``--stop`` s) is recorded once
-and replayed, one value per 1 ms step, into a fresh plant per pass; each pass times one layer of
-the same trajectory per step with ``perf_counter_ns`` (the replay is deterministic, so every
-pass steps through the same states):
+The ARC loop's command u (``--ssp``, default ``fmus/arc_slow.ssp``, Gauss-Seidel, ``--stop`` s)
+is recorded once and replayed, one value per 1 ms step, into a fresh plant (the slow
+scenario's parameters) per pass; each pass times one layer of the same trajectory per step
+with ``perf_counter_ns`` (the replay is deterministic, so every pass steps through the same
+states):
 
-- ``FMI doStep``: the plant FMU's fmi2DoStep as the master calls it (``ehss.cosim.master``'s
-  binding), timed around the call as ``ehss bench`` times it;
-- ``slave do_step``: the slave's Python method (``plant_fmu/slave.py`` on ``fmu_support/slave.py``)
-  in this process, without the FMU;
+- ``FMI doStep``: the plant FMU's (``--fmu``) fmi2DoStep as the master calls it
+  (``ehss.cosim.master``'s binding), timed around the call as ``ehss bench`` times it;
+- ``slave do_step``: the slave's Python method (``plant_fmu/slave.py`` on
+  ``fmu_support/slave.py``) in this process, without the FMU;
 - its parts, called one by one as ``TableSlave._step`` calls them: ``advance`` (the core's
   step), ``publish``, the finiteness check of the outputs;
 - the core's step (``plant_fmu/model.py``) and the integrator's ``integrate`` inside it
@@ -17,11 +18,11 @@ pass steps through the same states):
   stages' arithmetic with the calls.
 
 Prints the median per step [us] of each, best of ``--repeat`` rounds (every pass once per
-round, the order rotated), and the differences that
-make the breakdown (the FMI call's own cost, do_step's checks, the step's code around
-``integrate``).
+round, the order rotated), and the differences that make the breakdown (the FMI call's own
+cost, do_step's checks, the step's code around ``integrate``).
 
     .venv/bin/python scripts/plant_step_profile.py [--stop 10] [--repeat 5]
+        [--ssp fmus/arc_slow.ssp] [--fmu fmus/EhssPlant.fmu]
 """
 
 from __future__ import annotations
@@ -53,10 +54,10 @@ def _median_us(ns: list[int]) -> float:
     return statistics.median(ns) / 1e3
 
 
-def fmi_pass(u: np.ndarray, plant: dict[str, float]) -> float:
+def fmi_pass(fmu_path: Path, u: np.ndarray, plant: dict[str, float]) -> float:
     """fmi2DoStep of the plant FMU through the master's binding, timed around the call."""
     times = []
-    with instance(Path("fmus/EhssPlant.fmu"), "plant") as fmu:
+    with instance(fmu_path, "plant") as fmu:
         fmu.initialize(**plant)
         dll = fmu.fmu.dll
         set_real, do_step = _unconverted(dll, "fmi2SetReal"), _unconverted(dll, "fmi2DoStep")
@@ -240,15 +241,19 @@ def rounds(repeat: int, passes: dict[str, Callable[[], Any]]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> None:
     parser = study_parser(__doc__, stop=10.0)
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=5, help="rounds (5)")
+    parser.add_argument("--ssp", type=Path, default=Path("fmus/arc_slow.ssp"))
+    parser.add_argument("--fmu", type=Path, default=Path("fmus/EhssPlant.fmu"))
     args = parser.parse_args(argv)
-    run = simulate_ssp(Path("fmus/arc_slow.ssp"), stop=args.stop, record=["ctrl.u"], quiet=True)
+    if args.repeat < 1:
+        parser.error(f"--repeat must be at least 1, not {args.repeat}")
+    run = simulate_ssp(args.ssp, stop=args.stop, record=["ctrl.u"], quiet=True)
     u = np.asarray(run["ctrl.u"], dtype=float)
     plant = {k: float(v) for k, v in load_table()["scenarios"]["slow"]["plant"].items()}
     best = rounds(
         args.repeat,
         {
-            "fmi": lambda: fmi_pass(u, plant),
+            "fmi": lambda: fmi_pass(args.fmu, u, plant),
             "slave": lambda: slave_pass(u, plant),
             "parts": lambda: parts_pass(u, plant),
             "core": lambda: core_pass(u, plant),

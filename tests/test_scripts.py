@@ -50,6 +50,11 @@ CASES: dict[str, tuple[list[str], str]] = {
         ["--fmu", "{fmus}/EhssPlant.fmu", "--stop", STOP],
         r"\| 100 \| [\d.]+ \| [\d.]+ \| [\d.e+-]+ \|",
     ),
+    "plant_step_profile.py": (
+        ["--ssp", "{fmus}/arc_slow.ssp", "--fmu", "{fmus}/EhssPlant.fmu"]
+        + ["--stop", STOP, "--repeat", "1"],
+        r"\| core step \| [\d.]+ \|",
+    ),
     "rbf_smc_frontier.py": (
         ["--stop", STOP, "--eta2", "2000", "--l-theta", "1000", "--substeps", "1"],
         r"\| 2000 \| 1000 \| 1 \| [\d.]+ \| [\d.]+ / [\d.]+ / [\d.]+ / [\d.]+ \|",
@@ -106,6 +111,7 @@ def test_the_script_runs_on_a_tiny_horizon_and_prints_its_table(name: str, packa
         ("arc_margins.py", ["--jobs", "0"], "--jobs: must be at least 1"),
         ("delay_study.py", ["pid", "gs", "--stop", STOP], "--after must lie in [0, --stop)"),
         ("memory_per_run.py", ["x.ssp", "--runs", "10"], "--runs must exceed 10"),
+        ("plant_step_profile.py", ["--repeat", "0"], "--repeat must be at least 1, not 0"),
     ],
 )
 def test_a_bad_option_ends_the_script_with_one_line_naming_it(
