@@ -206,7 +206,7 @@ def _unconverted(dll: CDLL, name: str) -> Any:
     (c_void_p, c_size_t, c_double, c_int, the arrays and pointers): a Python int would be
     passed as a C int. Like fmpy's, it is a CDLL function: the GIL is released around the
     call. fmpy's FMI call logging (``fmiCallLogger``) wraps only FMU2Slave's methods, which
-    the step loop has never called, so nothing of it is bypassed."""
+    the step loop does not call (and the master offers no such logging)."""
     return dll[name]  # CDLL.__getitem__: a fresh function object, argtypes None
 
 
