@@ -22,7 +22,12 @@ round, the order rotated), and the differences that make the breakdown (the FMI 
 cost, do_step's checks, the step's code around ``integrate``).
 
     .venv/bin/python scripts/plant_step_profile.py [--stop 10] [--repeat 5]
-        [--ssp fmus/arc_slow.ssp] [--fmu fmus/EhssPlant.fmu]
+        [--ssp fmus/arc_slow.ssp] [--fmu fmus/EhssPlant.fmu] [--binding master|fmpy]
+        [--fmi-only]
+
+``--fmi-only`` times the FMI doStep alone, of any build of the plant FMU (another commit's
+``fmus/EhssPlant.fmu``, with ``--binding fmpy`` as the master called it there), on the command
+recorded with this tree's loop.
 """
 
 from __future__ import annotations
@@ -54,24 +59,32 @@ def _median_us(ns: list[int]) -> float:
     return statistics.median(ns) / 1e3
 
 
-def fmi_pass(fmu_path: Path, u: np.ndarray, plant: dict[str, float]) -> float:
-    """fmi2DoStep of the plant FMU through the master's binding, timed around the call."""
+def fmi_pass(fmu_path: Path, u: np.ndarray, plant: dict[str, float], binding: str) -> float:
+    """fmi2DoStep of the plant FMU, timed around the call: through the master's binding (its
+    arguments ctypes objects converted once), or ``binding`` "fmpy": fmpy's functions, which
+    convert them on each call (how the master called them before)."""
     times = []
     with instance(fmu_path, "plant") as fmu:
         fmu.initialize(**plant)
         dll = fmu.fmu.dll
-        set_real, do_step = _unconverted(dll, "fmi2SetReal"), _unconverted(dll, "fmi2DoStep")
-        c, one = ctypes.c_void_p(fmu.fmu.component), ctypes.c_size_t(1)
         vr, value = (ctypes.c_uint * 1)(fmu.vr["u"]), (ctypes.c_double * 1)()
-        t_arg, h_arg, true = ctypes.c_double(0.0), ctypes.c_double(H), ctypes.c_int(1)
+        if binding == "fmpy":
+            set_real, do_step = dll.fmi2SetReal, dll.fmi2DoStep
+            c, one, t_arg, h_arg, true = fmu.fmu.component, 1, None, H, 1
+        else:
+            set_real, do_step = _unconverted(dll, "fmi2SetReal"), _unconverted(dll, "fmi2DoStep")
+            c, one = ctypes.c_void_p(fmu.fmu.component), ctypes.c_size_t(1)
+            t_arg, h_arg, true = ctypes.c_double(0.0), ctypes.c_double(H), ctypes.c_int(1)
         perf = time.perf_counter
         for k in range(len(u)):
             value[0] = u[k]
-            t_arg.value = k * H
+            if t_arg is not None:
+                t_arg.value = k * H
             if set_real(c, vr, one, value):
                 raise RuntimeError(f"fmi2SetReal failed at step {k}")
+            t = k * H if t_arg is None else t_arg
             start = perf()
-            status = do_step(c, t_arg, h_arg, true)
+            status = do_step(c, t, h_arg, true)
             times.append(round((perf() - start) * 1e9))
             if status:
                 raise RuntimeError(f"fmi2DoStep failed at step {k}: {fmu.messages[-1:]}")
@@ -244,16 +257,27 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeat", type=int, default=5, help="rounds (5)")
     parser.add_argument("--ssp", type=Path, default=Path("fmus/arc_slow.ssp"))
     parser.add_argument("--fmu", type=Path, default=Path("fmus/EhssPlant.fmu"))
+    parser.add_argument(
+        "--binding", choices=("master", "fmpy"), default="master", help="of the FMI doStep"
+    )
+    parser.add_argument(
+        "--fmi-only", action="store_true", help="only the FMI doStep (of any plant FMU build)"
+    )
     args = parser.parse_args(argv)
     if args.repeat < 1:
         parser.error(f"--repeat must be at least 1, not {args.repeat}")
     run = simulate_ssp(args.ssp, stop=args.stop, record=["ctrl.u"], quiet=True)
     u = np.asarray(run["ctrl.u"], dtype=float)
     plant = {k: float(v) for k, v in load_table()["scenarios"]["slow"]["plant"].items()}
+    if args.fmi_only:
+        us = _best([fmi_pass(args.fmu, u, plant, args.binding) for _ in range(args.repeat)])
+        label = f"{args.fmu} FMI doStep ({args.binding}'s binding)"
+        print(f"{label} median {us:.2f} us, best of {args.repeat}")
+        return
     best = rounds(
         args.repeat,
         {
-            "fmi": lambda: fmi_pass(args.fmu, u, plant),
+            "fmi": lambda: fmi_pass(args.fmu, u, plant, args.binding),
             "slave": lambda: slave_pass(u, plant),
             "parts": lambda: parts_pass(u, plant),
             "core": lambda: core_pass(u, plant),
@@ -268,7 +292,7 @@ def main(argv: list[str] | None = None) -> None:
     print("| part | us |")
     print("| --- | ---: |")
     rows = [
-        ("FMI doStep (master's binding)", fmi),
+        (f"FMI doStep ({args.binding}'s binding)", fmi),
         ("  the FMI call itself (FMI doStep - slave do_step)", fmi - slave),
         ("slave do_step", slave),
         ("  do_step's checks (do_step - its parts)", slave - inside),
