@@ -514,6 +514,14 @@ class TableSlave(Fmi2Slave):
             if not isinstance(saved, dict) or "error" in saved:
                 reason = saved.get("error") if isinstance(saved, dict) else "not a state"
                 raise FmuError(f"invalid FMU state: {reason}")
+            stale = self._stale_core(saved) if saved.get("serialized") else []
+            if stale:
+                shown = ", ".join(stale[:3]) + (", ..." if len(stale) > 3 else "")
+                raise FmuError(
+                    f"invalid FMU state: it was serialized by another version of "
+                    f"{self.modelName}, whose core lacks {shown}; serialize it again with "
+                    "this FMU"
+                )
             by_name = {v.name: v for v in self.vars.values()}
             for name, value in saved["variables"].items():
                 by_name[name].setter(value)
@@ -526,6 +534,17 @@ class TableSlave(Fmi2Slave):
 
         self._guarded("fmi2SetFMUstate", run)
 
+    def _stale_core(self, saved: dict[str, Any]) -> list[str]:
+        """What the core of a deserialized state lacks against a core this code builds with
+        the state's own parameter values (``state_codec.missing_attributes``); nothing when
+        no such core can be built (the state then fails as it would anyway)."""
+        try:
+            params = {p.name: saved["variables"][p.name] for p in self.PARAMETERS}
+            reference = self.make_core(params)
+        except Exception:
+            return []
+        return state_codec.missing_attributes(saved.get("core"), reference)
+
     @staticmethod
     def _fmu_state_to_bytes(saved: dict[str, Any]) -> bytes:
         try:
@@ -536,6 +555,9 @@ class TableSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
         try:
-            return state_codec.from_bytes(data)
+            saved = state_codec.from_bytes(data)
         except BaseException as err:
             return {"error": str(err)}
+        if isinstance(saved, dict):
+            saved["serialized"] = True  # from bytes: possibly written by another version
+        return saved

@@ -95,6 +95,30 @@ def _decode(value: Any) -> Any:
     raise ValueError("FMU state holds an unknown record")
 
 
+def missing_attributes(saved: Any, reference: Any, where: str = "") -> list[str]:
+    """The attributes ``reference`` (an object built by this code) has and ``saved`` (decoded
+    from bytes) lacks, as dotted paths, recursing into what both hold as objects of one class
+    of this project (also inside lists and tuples of the same length): a state serialized by
+    another version of a core, which would fail at its first use."""
+    if isinstance(reference, (list, tuple)):
+        if type(saved) is not type(reference) or len(saved) != len(reference):
+            return []
+        return [m for i, (s, r) in enumerate(zip(saved, reference, strict=True))
+                for m in missing_attributes(s, r, f"{where}[{i}]")]  # fmt: skip
+    cls = type(reference)
+    if type(saved) is not cls or not (_trusted(cls.__module__) and hasattr(reference, "__dict__")):
+        return []
+    name = where or cls.__qualname__
+    have = vars(saved)
+    missing: list[str] = []
+    for key, value in vars(reference).items():
+        if key not in have:
+            missing.append(f"{name}.{key}")
+        else:
+            missing += missing_attributes(have[key], value, f"{name}.{key}")
+    return missing
+
+
 def to_bytes(saved: Any) -> bytes:
     """The serialized FMU state."""
     return json.dumps({"format": FORMAT, "state": _encode(saved)}).encode("utf-8")

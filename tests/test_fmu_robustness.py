@@ -8,6 +8,7 @@ usable where the standard allows.
 from __future__ import annotations
 
 import gc
+import json
 import math
 import zlib
 from pathlib import Path
@@ -266,6 +267,32 @@ def test_a_hostile_serialized_state_is_refused(fmu_dir: Path) -> None:
             fmu.fmu.setFMUstate(state)
         assert any("invalid FMU state" in m for m in errors_of(fmu))
         assert len(run(fmu, EhssPlantSlave, 0, 3)) == 3
+
+
+@pytest.mark.parametrize("slave", SLAVES, ids=ids)
+def test_a_state_serialized_by_another_version_of_the_core_is_refused_by_name(
+    fmu_dir: Path, slave: type
+) -> None:
+    """A state whose core lacks an attribute this build's core has (one serialized before the
+    attribute was added) is refused when set, naming it, instead of failing at the next step."""
+    with instance(fmu_path(fmu_dir, slave)) as fmu:
+        fmu.initialize()
+        run(fmu, slave, 0, 3)
+        state = fmu.fmu.getFMUstate()
+        blob = fmu.fmu.serializeFMUstate(state)
+        fmu.fmu.freeFMUstate(state)
+        doc = json.loads(bytes(blob[20:]))  # after the shim's header: magic, length, CRC-32
+        core = doc["state"]["__dict"]
+        attrs = next(v for k, v in core if k == "core")["attrs"]["__dict"]
+        dropped = attrs.pop()[0]  # as if serialized before the core had this attribute
+        older = json.dumps(doc).encode("utf-8")
+        state = fmu.fmu.deSerializeFMUstate(_framed(older))
+        with pytest.raises(FMICallException, match="status 3"):
+            fmu.fmu.setFMUstate(state)
+        fmu.fmu.freeFMUstate(state)
+        message = errors_of(fmu)[-1]
+        assert "serialized by another version" in message and f".{dropped}" in message
+        assert len(run(fmu, slave, 3, 6)) == 3  # the instance goes on from its own state
 
 
 def test_delay_compensated_state_continues_in_a_fresh_instance(fmu_dir: Path) -> None:
