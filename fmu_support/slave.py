@@ -514,14 +514,16 @@ class TableSlave(Fmi2Slave):
             if not isinstance(saved, dict) or "error" in saved:
                 reason = saved.get("error") if isinstance(saved, dict) else "not a state"
                 raise FmuError(f"invalid FMU state: {reason}")
-            stale = self._stale_core(saved) if saved.get("serialized") else []
-            if stale:
-                shown = ", ".join(stale[:3]) + (", ..." if len(stale) > 3 else "")
-                raise FmuError(
-                    f"invalid FMU state: it was serialized by another version of "
-                    f"{self.modelName}, whose core lacks {shown}; serialize it again with "
-                    "this FMU"
-                )
+            if saved.get("serialized"):
+                stale = self._stale_core(saved)
+                if stale:
+                    shown = ", ".join(stale[:3]) + (", ..." if len(stale) > 3 else "")
+                    raise FmuError(
+                        f"invalid FMU state: it was serialized by another version of "
+                        f"{self.modelName}, whose core lacks {shown}; serialize it again with "
+                        "this FMU"
+                    )
+                del saved["serialized"]  # checked once: this build's state from then on
             by_name = {v.name: v for v in self.vars.values()}
             for name, value in saved["variables"].items():
                 by_name[name].setter(value)

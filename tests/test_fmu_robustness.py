@@ -287,8 +287,9 @@ def test_a_state_serialized_by_another_version_of_the_core_is_refused_by_name(
         dropped = attrs.pop()[0]  # as if serialized before the core had this attribute
         older = json.dumps(doc).encode("utf-8")
         state = fmu.fmu.deSerializeFMUstate(_framed(older))
-        with pytest.raises(FMICallException, match="status 3"):
-            fmu.fmu.setFMUstate(state)
+        for _ in range(2):  # refused again when set again
+            with pytest.raises(FMICallException, match="status 3"):
+                fmu.fmu.setFMUstate(state)
         fmu.fmu.freeFMUstate(state)
         message = errors_of(fmu)[-1]
         assert "serialized by another version" in message and f".{dropped}" in message
