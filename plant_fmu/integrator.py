@@ -11,6 +11,7 @@ tests/test_plant_integrator.py).
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 State = tuple[float, float, float]
@@ -164,6 +165,10 @@ class DormandPrince:
         h_next = h
         trials = 0  # the work limit, budget below, is at least TRIALS_BASE: formed past that
         k_start = None  # the derivative at (t, y) when known: after a rejection, or FSAL
+        if not math.isfinite(t1 - t0):  # the work limit below would have no value
+            raise FloatingPointError(
+                f"plant integrator: the interval from t = {t0!r} s to {t1!r} s is not finite"
+            )
         # min, max written out as comparisons below: the same value (both operands finite)
         while t1 - t > ROOT_TIME_TOL:
             rest = t1 - t

@@ -112,6 +112,15 @@ def test_a_nan_error_estimate_is_a_rejection_not_an_accepted_step() -> None:
         solver.integrate(NanSystem(), 0.0, 1e-3, (0.0, 0.0, 0.0), 0.0, 1, 1e-4)
 
 
+@pytest.mark.parametrize("h", [math.nan, math.inf])
+def test_a_non_finite_step_of_the_core_is_an_error_not_a_silent_no_op(h: float) -> None:
+    """The work limit is formed only past TRIALS_BASE trials, so a NaN end time would skip the
+    loop and return the state unchanged (an infinite one would run TRIALS_BASE trials first)."""
+    plant = EhssPlant()
+    with pytest.raises(FloatingPointError, match="is not finite"):
+        plant.step(0.0, h, 1.0)
+
+
 def test_a_nan_pressure_is_never_clamped_into_a_bound() -> None:
     plant = EhssPlant()
     plant._solver.integrate = lambda *args: ((0.0, 0.0, math.nan), 1, 1e-4)  # type: ignore[method-assign]
