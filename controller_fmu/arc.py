@@ -85,9 +85,11 @@ class ArcController:
     # the plant's nominal gain g2 of (12) as this factor times Table 2's. Where the one-step
     # prediction misses (the first samples of a break-away from stiction), the loop runs as the
     # delayed loop without compensation, whose per-sample loop gain g = g2 / g2_hat is stable
-    # only below 0.89 (`scripts/arc_margins.py --only analysis`); 1.2 keeps g = 0.83 there on
-    # the nominal plant (docs/deviations.md, "The ARC in Jacobi hosts").
-    DELAY_GAIN_MARGIN = 1.2
+    # only below 0.89 (`scripts/arc_margins.py --only analysis`); 1.15 keeps g = 0.87 there on
+    # the nominal plant (docs/deviations.md, "The ARC in Jacobi hosts"). The gain estimate's
+    # regressor keeps Table 2's g2, so that rho_hat learns the plant and not the margin, and the
+    # d2 observer, which closes on the law's g2_hat, is slowed by the same factor.
+    DELAY_GAIN_MARGIN = 1.15
 
     def __init__(self, **overrides: float) -> None:
         self.params = resolve(ARC_PARAMETERS, self._base | overrides, "ARC controller")
@@ -128,6 +130,7 @@ class ArcController:
         self._lam, self._k, self._phi = p["lam"], p["k"], p["phi"]
         self._eta1, self._eta2, self._u_max = p["eta1"], p["eta2"], p["u_max"]
         self._P_s, self._c_v, self._kappa1 = p["P_s"], p["c_v"], p["kappa1"]
+        self._delay_margin = 1.0  # the factor use_delay_margin puts on the law's nominal g2
         self._dob1_rate = p["dob1_rate"] >= 0.5
         # the plant-gain ratio estimate (docs/deviations.md, "The ARC's plant-gain estimate")
         self._gain_memory = p["gain_memory"]
@@ -207,7 +210,8 @@ class ArcController:
         of a regressor of rms ``gain_excitation`` that never decays:
         rho_hat = clip((C + phi0^2) / (S + phi0^2)), S, C the forgetting means of phi^2, phi y.
         """
-        b = dt * self.g2_nominal(p_prev, u_prev) * u_prev
+        # Table 2's g2, also under the delay margin: rho_hat estimates the plant, not the margin
+        b = dt * self._g2_table(p_prev, u_prev) * u_prev
         if self._gain_primed:
             y = x3_step - self._dx_prev
             phi = b - self._b_prev
@@ -229,6 +233,12 @@ class ArcController:
     def g2_nominal(self, p_L: float, u: float) -> float:
         """The datasheet g2 of (12): (D_m/J)(4 beta_e0 k_t0 / V_t0) sqrt(P_s - tanh(c_v u) p_L)."""
         return self._g2_coef * math.sqrt(max(self._P_s - math.tanh(self._c_v * u) * p_L, 0.0))
+
+    def _g2_table(self, p_L: float, u: float) -> float:
+        """``g2_nominal`` without the delay margin: Table 2's coefficient."""
+        return self._g2_coef_nominal * math.sqrt(
+            max(self._P_s - math.tanh(self._c_v * u) * p_L, 0.0)
+        )
 
     def step(self, t: float, theta: float, p_L: float) -> float:
         """One sampled-data step at time t with the measured theta [rad] and p_L [Pa]; returns u."""
@@ -380,10 +390,18 @@ class ArcController:
         return theta_ahead, p_L + h * x3_rate / self._x3_per_pa
 
     def use_delay_margin(self, on: bool) -> None:
-        """The nominal g2 of the law, of the d2 observer and of the gain estimate's regressor
-        times ``DELAY_GAIN_MARGIN`` (on: one step of loop delay is compensated) or as Table 2
-        gives it (off)."""
+        """The nominal g2 of the law and of the d2 observer times ``DELAY_GAIN_MARGIN`` c, and
+        the d2 observer's kappa2 times c (on: one step of loop delay is compensated), or both as
+        Table 2 gives them (off). The gain estimate's regressor keeps Table 2's g2: rho_hat
+        learns g2 / g2_nominal of the plant, so that g = g2 / g2_hat stays near 1 / c instead
+        of returning to 1 as rho_hat learns the margin away. The d2 observer closes on the law's
+        c-times model and gives the gain back below its crossover 2.06 / kappa2; kappa2 times c
+        keeps that crossover at the surface loop's slowest pole at the reduced loop gain
+        (docs/deviations.md, "The ARC in Jacobi hosts", *The margin kept*)."""
         c = self.DELAY_GAIN_MARGIN if on else 1.0
+        if c != self._delay_margin:
+            self.dob2 = _with_kappa(self.dob2, self.params["kappa2"] * c)
+        self._delay_margin = c
         self._g2_coef = self._g2_coef_nominal * c
         self._g2_min = self._g2_min_nominal * c
 
@@ -414,6 +432,17 @@ class ArcController:
         d = self.diag
         d.update(zip(WEIGHT_NORMS, self.weight_norms(), strict=True))
         return d
+
+
+def _with_kappa(
+    observer: DisturbanceObserver | Type2DisturbanceObserver, kappa: float
+) -> DisturbanceObserver | Type2DisturbanceObserver:
+    """An observer of the same kind with the time constant kappa, carrying the state."""
+    new = type(observer)(kappa)
+    new.d_hat, new.rate = observer.d_hat, observer.rate
+    if isinstance(observer, Type2DisturbanceObserver):
+        new.q = observer.q
+    return new
 
 
 class RbfSmcController(ArcController):

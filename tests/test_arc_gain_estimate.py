@@ -92,9 +92,9 @@ def test_rho_hat_stays_near_its_prior_on_the_nominal_plant() -> None:
 def test_the_jacobi_compensation_gives_the_estimate_the_command_really_held() -> None:
     plant = EhssPlant(c_f=0.0, **plant_variant("both", 1.5))  # g about 1.55
     _, rho = run_rho(plant, ArcController(**SCENARIOS["slow"]), 0.5, order="jacobi")
-    # the plant's gain over Table 2's: rho_hat times the delay margin of the law's model in
-    # Jacobi order; on its own (delayed) command it stayed below 1
-    assert rho[-1] * ArcController.DELAY_GAIN_MARGIN > 1.25
+    # the plant's gain over Table 2's (the estimate's regressor keeps Table 2's g2 under the
+    # delay margin); on its own (delayed) command it stayed below 1
+    assert rho[-1] > 1.25
 
 
 def test_the_high_gain_cell_that_chatters_on_the_datasheet_g2_does_not_with_the_estimate() -> None:

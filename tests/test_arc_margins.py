@@ -14,6 +14,7 @@ import pytest
 
 from controller_fmu.arc import ArcController
 from controller_fmu.levant import levant_gains
+from controller_fmu.readback import ReadbackLoop
 from controller_fmu.trajectories import SCENARIOS
 from ehss.components.monolithic import Compensated, run_closed_loop
 from ehss.studies.metrics import tracking_metrics
@@ -110,6 +111,23 @@ def test_without_the_delay_margin_the_slow_true_friction_start_loses_the_criteri
     monkeypatch.setattr(ArcController, "DELAY_GAIN_MARGIN", 1.0)
     jacobi = run({}, {}, "jacobi", 0.0, DELAY_STOP)
     assert jacobi["max_deg"] > DELAY_RATIO * gs["max_deg"]
+
+
+def test_the_start_on_thirty_percent_more_friction_holds_through_the_readback() -> None:
+    """The margins sweep's slow Jacobi cell friction (B, tau_c0, tau_s0) x 1.3 over its start
+    (its maximum falls in 0-0.5 s: the first break-aways from stiction), in the FMUs' loop: the
+    delay found from the readback, then the learned predictor and the delay margin. Within
+    twice the nominal Gauss-Seidel 0.0402 deg, and no chattering over 0-3 s (the start alone
+    is above the run's mean: 0.049 V over 0-0.5 s). With the gain estimate learning the margin
+    away (its regressor on the law's c-times g2) and kappa2 as Table 2's it reached 0.184 deg."""
+    core = ArcController(**SCENARIOS["slow"])
+    plant = EhssPlant(c_f=0.0, **arc_margins.plant_variant("friction", 1.3))
+    loop = ReadbackLoop(core, "arx")
+    record = run_closed_loop(plant, loop, DELAY_STOP, order="jacobi", readback=True)
+    m = tracking_metrics(record["theta_true"] - record["theta_ref"], record["u"])
+    assert loop.delay == 1
+    assert m["max_deg"] <= 2.0 * 0.0402
+    assert m["chattering_v"] <= CHATTER_LIMIT_V
 
 
 @pytest.mark.parametrize("c_f", [0.0, 100.0])
