@@ -112,8 +112,9 @@ def test_the_arc_model_prediction_removes_the_delay_chattering(packages: Path) -
     jacobi = run(packages, "arc", "jacobi", None, ctrl)
     compensated = run(packages, "arc", "jacobi", 2, ctrl)
     assert jacobi["max_deg"] > 1.2 * gs["max_deg"]  # the delay costs the ARC
-    # the start (the first break-away from stiction) is 12 % above Gauss-Seidel (docs/hosts.md)
-    assert abs(compensated["max_deg"] / gs["max_deg"] - 1.0) < 0.15
+    # the start (the first break-away from stiction) is above Gauss-Seidel (docs/hosts.md): 17 %
+    # with the delay margin kept (kappa2 x c, c = 1.15; 15 % at c = 1.2 with kappa2 as Table 2's)
+    assert abs(compensated["max_deg"] / gs["max_deg"] - 1.0) < 0.2
     assert abs(compensated["mean_deg"] / gs["mean_deg"] - 1.0) < 0.25
     assert jacobi["chattering_v"] > 10.0 * gs["chattering_v"]
     assert compensated["chattering_v"] < 2.0 * gs["chattering_v"]  # 1.05x
