@@ -83,10 +83,10 @@ def test_twice_the_bulk_modulus_does_not_make_the_default_chatter() -> None:
 
 
 # Jacobi / Gauss-Seidel M_e with the learned predictor and the delay margin, over 0-3 s with the
-# start: the criterion's 1.5 (measured 1.23 on c_f = 0, 1.09 on c_f = 100; without the margin the
-# slow true-friction start reaches 2.12, its first break-aways from stiction; over 77 plants
-# within 2 % of Table 1 none above 1.5 with it, about half without: docs/deviations.md, "The ARC
-# in Jacobi hosts")
+# start: the criterion's 1.5 (over 77 plants within 2 % of Table 1, the nominal one among them,
+# 0.79-1.44 on c_f = 0 and 1.01-1.07 on c_f = 100; without the margin the slow true-friction
+# start reaches 2.12 on the nominal plant, its first break-aways from stiction, and about half
+# of the 77 are above 1.5: docs/deviations.md, "The ARC in Jacobi hosts")
 DELAY_RATIO = 1.5
 
 
