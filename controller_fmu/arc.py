@@ -32,7 +32,6 @@ or pickle of the object captures it all.
 
 from __future__ import annotations
 
-import copy
 import math
 import operator
 
@@ -45,6 +44,7 @@ from controller_fmu.arc_parameters import (
 )
 from controller_fmu.dob import DisturbanceObserver, Type2DisturbanceObserver
 from controller_fmu.levant import LevantDifferentiator
+from controller_fmu.look_ahead import step_restored
 from controller_fmu.rbf import RbfLayer, RbfLayers, RbfNetworks, halton_centres
 from controller_fmu.trajectories import Reference
 from fmu_support.params import resolve
@@ -230,8 +230,13 @@ class ArcController:
         """The datasheet g2 of (12): (D_m/J)(4 beta_e0 k_t0 / V_t0) sqrt(P_s - tanh(c_v u) p_L)."""
         return self._g2_coef * math.sqrt(max(self._P_s - math.tanh(self._c_v * u) * p_L, 0.0))
 
-    def step(self, t: float, theta: float, p_L: float) -> float:
-        """One sampled-data step at time t with the measured theta [rad] and p_L [Pa]; returns u."""
+    def step(self, t: float, theta: float, p_L: float, look_ahead: bool = False) -> float:
+        """One sampled-data step at time t with the measured theta [rad] and p_L [Pa]; returns u.
+
+        ``look_ahead``: the step of ``step_ahead``, whose state is put back after it; it leaves
+        out what cannot change its u: the weight laws (36), (40), (47) (their weights are read
+        from the next step on), the RBF-SMC's observers (its law never reads them) and the
+        diagnostics."""
         lam, k = self._lam, self._k
         dt = 0.0 if self.t_prev is None else t - self.t_prev
         self.t_prev = t
@@ -280,7 +285,7 @@ class ArcController:
         # floor of Assumption 2 at the nominal g2 of p_L = 0 (g2_nom itself is 0 at p_L = P_s)
         g2_hat = max(rho_hat * g2_nom + g2_net, self._g2_min)
         G1_hat = G1_net if self.use_dob else 0.0
-        if self.observe_for_prediction:
+        if self.observe_for_prediction and (self.use_dob or not look_ahead):
             r1 = acc_dob - x3 - f1_hat
             d1_obs = self.dob1.update(r1, dt)
             d2_obs = self.dob2.update(x3_rate - f2_hat - g2_hat * u_prev - G1_hat, dt)
@@ -297,18 +302,19 @@ class ArcController:
             s_dot = (acc_est - ad) + lam * e2
         sigma = s_dot + k * s
         # 5. adaptation laws (36), (40), (47), used from the next step on
-        # the observer's gain on f1_hat in d1_hat' (37): 1/kappa1, or l1 = 2/kappa1 (type 2)
-        # (without the observers G1 is not adapted: a zero drive keeps its zero weights)
-        kappa1_term = self.dob1_order / self._kappa1 if self.use_dob else 0.0
-        drives = (
-            self._gamma_f1 * (lam + k - kappa1_term) * sigma,
-            self._gamma_df1 * sigma,
-            self._gamma_f2 * sigma,
-            0.5 * self._gamma_g2 * sigma * u_prev,
-            0.5 * self._gamma_G1 * sigma if self.use_dob else 0.0,
-            0.5 * self._gamma_G2 * sigma,
-        )
-        self.networks.adapt(h, drives, dt)
+        if not look_ahead:
+            # the observer's gain on f1_hat in d1_hat' (37): 1/kappa1, or l1 = 2/kappa1 (type 2)
+            # (without the observers G1 is not adapted: a zero drive keeps its zero weights)
+            kappa1_term = self.dob1_order / self._kappa1 if self.use_dob else 0.0
+            drives = (
+                self._gamma_f1 * (lam + k - kappa1_term) * sigma,
+                self._gamma_df1 * sigma,
+                self._gamma_f2 * sigma,
+                0.5 * self._gamma_g2 * sigma * u_prev,
+                0.5 * self._gamma_G1 * sigma if self.use_dob else 0.0,
+                0.5 * self._gamma_G2 * sigma,
+            )
+            self.networks.adapt(h, drives, dt)
         # 6. control law (43), read as in docs/deviations.md
         numerator = (
             -f2_hat
@@ -333,6 +339,8 @@ class ArcController:
         u_max = self._u_max
         self.u_unsat = u
         self.u = u_max if u > u_max else -u_max if u < -u_max else u
+        if look_ahead:
+            return self.u
         self._diag = (
             xd,
             e1,
@@ -387,13 +395,15 @@ class ArcController:
         self._g2_coef = self._g2_coef_nominal * c
         self._g2_min = self._g2_min_nominal * c
 
-    def copy_for_prediction(self) -> ArcController:
-        """A deep copy that shares what a step never changes or overwrites before reading: the
-        parameters, the reference and the RBF layers (centres, widths; their activation buffers
-        are refilled at the start of every step). For the delay compensation's look-ahead step
-        (controller_fmu/delay.py): 40 % cheaper than ``copy.deepcopy``, the same arithmetic."""
-        shared = (self.params, self.reference, self.layer_x, self.layer_o, self.layers)
-        return copy.deepcopy(self, {id(obj): obj for obj in shared})
+    def step_ahead(self, t: float, theta: float, p_L: float) -> float:
+        """The u of a step at t on the given (predicted) samples, the core's state left as it
+        was: the delay compensation's look-ahead (controller_fmu/delay.py), the same doubles as a
+        step of a deep copy. A step rebinds attributes of the core, its differentiators and its
+        observers (saved and put back, controller_fmu/look_ahead.py) and changes in place only
+        the weights, which the look-ahead step leaves alone, and work buffers (the activations,
+        the networks' outputs) that every step fills before it reads them."""
+        parts = (self, self.diff_theta, self.diff_x3, self.dob1, self.dob2)
+        return step_restored(self.step, parts, t, theta, p_L, look_ahead=True)
 
     @property
     def step_values(self) -> tuple[float, ...]:

@@ -3,9 +3,10 @@
 In a Jacobi master every FMU steps from the same values, so the command a controller computes
 from the samples at t_k reaches the plant one step later, over [t_k+1, t_k+2]. With
 compensation on, the controller first takes the real samples at t_k (its estimators, observers
-and networks advance exactly as without compensation), then a copy of it is advanced to t_k+1
-on measurements predicted for t_k+1, and the copy's command, the one for t_k+1, is output: the
-plant holds it over [t_k+1, t_k+2], the interval it was computed for. With the plant's own next
+and networks advance exactly as without compensation), then it takes one look-ahead step to
+t_k+1 on measurements predicted for t_k+1, whose state it discards, and the look-ahead's command,
+the one for t_k+1, is output: the plant holds it over [t_k+1, t_k+2], the interval it was
+computed for. With the plant's own next
 sample as the prediction this is the Gauss-Seidel run (docs/hosts.md, the oracle), so all that
 remains is how well the next sample is predicted. Two predictors, both made with the command the
 plant really holds over [t_k, t_k+1] (the one output at the previous step):
@@ -15,10 +16,13 @@ plant really holds over [t_k, t_k+1] (the one output at the previous step):
 - ``"model"`` (``delay_compensation = 2``, ARC and RBF-SMC): the core's own model,
   ``predict_measurements`` (the RBF-SMC runs its observers for it: ``enable_prediction``).
 
-The copy is discarded, so predictions never feed back into the estimators (feeding them the
-predicted samples instead puts each estimator's own output into its input and makes it
-chatter). Diagnostics are the real core's, at t_k. Cost: one copy and one extra step of the core
-per step, and for ``"arx"`` one least-squares update.
+The look-ahead's state is discarded, so predictions never feed back into the estimators (feeding
+them the predicted samples instead puts each estimator's own output into its input and makes it
+chatter). A core with ``step_ahead`` (ARC, RBF-SMC, ESO-BC, PID) takes that step itself and puts
+its state back (controller_fmu/look_ahead.py), the same doubles as a step of a deep copy, which
+any other core's look-ahead is. Diagnostics are the real core's, at t_k. Cost: one extra step of
+the core per step (the ARC's without its weight laws), and for ``"arx"`` one least-squares
+update.
 """
 
 from __future__ import annotations
@@ -168,18 +172,17 @@ def command_ahead(
     u_held: float,
     u_before: float,
 ) -> float:
-    """After ``core``'s step on the samples at t: the command for [t + h, t + 2h], from a copy of
-    the core stepped once on the samples predicted for t + h (by ``arx``, or by the core's own
-    model if None), with ``u_held`` held over [t, t + h] and ``u_before`` over [t - h, t]."""
+    """After ``core``'s step on the samples at t: the command for [t + h, t + 2h], from one
+    look-ahead step of the core (its state left as it was) on the samples predicted for t + h
+    (by ``arx``, or by the core's own model if None), with ``u_held`` held over [t, t + h] and
+    ``u_before`` over [t - h, t]."""
     if arx is None:
         theta_ahead, p_ahead = core.predict_measurements(h, u_held)
     else:
         theta_ahead, p_ahead = arx.predict(theta, p_L, u_held, u_before, h)
-    # a copy to step once and discard (the ARC's shares its constant parts)
-    ahead = (
-        core.copy_for_prediction() if hasattr(core, "copy_for_prediction") else copy.deepcopy(core)
-    )
-    return ahead.step(t + h, theta_ahead, p_ahead)
+    if hasattr(core, "step_ahead"):
+        return core.step_ahead(t + h, theta_ahead, p_ahead)
+    return copy.deepcopy(core).step(t + h, theta_ahead, p_ahead)
 
 
 class OneStepAhead:

@@ -61,6 +61,7 @@ import math
 
 import numpy as np
 
+from controller_fmu.look_ahead import step_restored
 from controller_fmu.sampled import NS_PER_S, discretise, elapsed_ns
 from controller_fmu.trajectories import REFERENCE_PARAMETERS, Reference
 from fmu_support.params import (
@@ -354,6 +355,12 @@ class EsoBcController:
         u_max = p["u_max"]
         self.theta_ref, self.e1 = x1d, z1
         return u_max if u > u_max else -u_max if u < -u_max else u
+
+    def step_ahead(self, t: float, theta: float, p_L: float) -> float:
+        """The u of a step at t on the given (predicted) samples, the state left as it was (the
+        delay compensation's look-ahead, controller_fmu/delay.py): a step only rebinds this
+        core's attributes (floats, ints, tuples; controller_fmu/look_ahead.py)."""
+        return step_restored(self.step, (self,), t, theta, p_L)
 
     def diagnostics(self) -> dict[str, float]:
         """theta_ref = x1d, e1 = theta - x1d, omega_est = x2h, and the ESOs' d1h, d2h."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+from controller_fmu.look_ahead import step_restored
 from controller_fmu.sampled import NS_PER_S, elapsed_ns
 from controller_fmu.trajectories import REFERENCE_PARAMETERS, Reference
 from fmu_support.params import (
@@ -127,6 +128,12 @@ class PidController:
         winding = self.saturated and (e > 0.0) == (self.u > 0.0)
         if not winding:
             self.integral += 0.5 * (self.e_prev + e) * dt_ns / NS_PER_S
+
+    def step_ahead(self, t: float, theta: float, p_L: float) -> float:
+        """The u of a step at t on the given (predicted) samples, the state left as it was (the
+        delay compensation's look-ahead, controller_fmu/delay.py): a step only rebinds this
+        core's attributes (floats, ints, tuples; controller_fmu/look_ahead.py)."""
+        return step_restored(self.step, (self,), t, theta, p_L)
 
     def diagnostics(self) -> dict[str, float]:
         """theta_ref = x1d(t), e1 = theta - x1d, omega_est = the filtered measured velocity."""

@@ -1,8 +1,9 @@
 """Bit-for-bit fingerprints of the closed loops, for exact rewrites of the cores.
 
 Each loop (``fmus/<loop>_slow.ssp``: plant + controller FMUs under the master, Gauss-Seidel,
-1 kHz, ``STOP`` s; the ARC's also in Jacobi order, ``<loop>_jacobi``, where its readback finds
-one step of loop delay and the learned one-step-ahead compensation runs) is run and every
+1 kHz, ``STOP`` s; each also in Jacobi order, ``<loop>_jacobi``, where its readback finds one
+step of loop delay and the one-step-ahead compensation runs: the learned predictor for the ARC,
+ESO-BC and PID, the core's own model for the RBF-SMC) is run and every
 recorded output (u, the controller's diagnostics, the plant's
 outputs) is reduced to the SHA-256 of its float64 bytes; the plant core is also run on its own
 under a valve input that sweeps through saturation and stick-slip. ``tests/test_bit_for_bit.py``
@@ -28,7 +29,7 @@ import numpy as np
 
 GOLDEN = Path(__file__).with_name("bit_for_bit.json")
 LOOPS = ("arc", "rbf_smc", "eso_bc", "pid")
-JACOBI_LOOPS = ("arc",)  # stored as "<loop>_jacobi"
+JACOBI_LOOPS = LOOPS  # stored as "<loop>_jacobi"
 STOP = 2.0  # [s]
 STEP = 1e-3  # [s]
 

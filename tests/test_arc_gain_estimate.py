@@ -3,6 +3,7 @@ estimate"): the regression itself on exact data, and the closed loop on short ho
 
 from __future__ import annotations
 
+import copy
 import math
 import random
 import sys
@@ -114,7 +115,7 @@ def test_the_estimate_is_part_of_the_core_state() -> None:
     plant = EhssPlant(c_f=0.0, k_t=2.0 * EhssPlant().params["k_t"])
     run_closed_loop(plant, core, 0.2)
     assert core.rho_hat > 1.1
-    assert core.copy_for_prediction().rho_hat == core.rho_hat
+    assert copy.deepcopy(core).rho_hat == core.rho_hat
     core.reset()
     assert core.rho_hat == 1.0 and core._gain_S == 0.0
     assert math.isfinite(core.step(0.0, 0.0, 0.0))

@@ -1,7 +1,7 @@
 """Exact rewrites of the cores keep every output bit for bit (tests/bit_for_bit.py).
 
-Each closed loop of 2 s (ARC default, RBF-SMC, ESO-BC, PID, each with the plant FMU; the ARC's
-also in Jacobi order, with its readback and delay compensation) and the plant core alone are
+Each closed loop of 2 s (ARC default, RBF-SMC, ESO-BC, PID, each with the plant FMU; each also
+in Jacobi order, with its readback and delay compensation) and the plant core alone are
 compared with fingerprints recorded from the code before the rewrite: u and every published
 output must be the same float64 bytes (no tolerance). A deliberate change of a law
 regenerates them: ``python -m tests.bit_for_bit --write``.

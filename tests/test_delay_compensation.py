@@ -183,7 +183,7 @@ def test_the_arc_prediction_is_closer_to_the_next_sample_than_the_held_one() -> 
     assert predicted_err[1] < held_err[1]
 
 
-def test_the_arc_look_ahead_copy_steps_like_a_deep_copy_and_leaves_the_core_alone() -> None:
+def test_the_arc_look_ahead_steps_like_a_deep_copy_and_leaves_the_core_alone() -> None:
     import copy
 
     from controller_fmu.arc import ArcController
@@ -195,7 +195,7 @@ def test_the_arc_look_ahead_copy_steps_like_a_deep_copy_and_leaves_the_core_alon
         t = k * h
         theta, p_L = 0.01 * (1.0 - np.cos(3.0 * t)), 2e5 * np.sin(5.0 * t)
         assert core.step(t, theta, p_L) == twin.step(t, theta, p_L)
-        ahead = core.copy_for_prediction().step(t + h, theta, p_L)
+        ahead = core.step_ahead(t + h, theta, p_L)
         assert ahead == copy.deepcopy(twin).step(t + h, theta, p_L)
     assert core.diagnostics() == twin.diagnostics()
 
