@@ -119,7 +119,9 @@ class ArxPredictor:
         phi = self.phi
         if phi @ self.covariance @ phi > self.CONFIDENCE:
             return self.fallback(theta, p_L)
-        d_theta, d_p = phi @ self.weights
+        # as Python floats: numpy scalars would carry into the look-ahead step, its command and
+        # so the plant's state, whose every operation then costs about three times a float's
+        d_theta, d_p = (phi @ self.weights).tolist()
         return theta + d_theta * _THETA_STEP, p_L + d_p * _PRESSURE
 
     def fallback(self, theta: float, p_L: float) -> tuple[float, float]:

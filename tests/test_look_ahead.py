@@ -282,3 +282,18 @@ def test_an_attribute_set_for_the_first_time_in_the_step_is_removed() -> None:
     core = Core()
     assert step_restored(core.step, (core,), 3.0) == 6.0
     assert vars(core) == {"x": 1.0}
+
+
+@pytest.mark.parametrize("controller", ["arc", "eso_bc", "pid"])
+def test_the_learned_predictions_and_the_commands_stay_python_floats(controller: str) -> None:
+    """numpy scalars out of the predictor would carry into the look-ahead step, its command, the
+    plant and the next samples, each of their operations about three times a float's cost."""
+    loop = ReadbackLoop(CORES[controller](**SLOW), "arx")
+    plant = EhssPlant()
+    run_closed_loop(plant, loop, 0.3, H, order="jacobi", readback=True)
+    assert loop.delay == 1 and loop.arx["arx"].learned > 200
+    assert type(loop.y_prev) is float and type(loop.y_before) is float
+    assert type(plant.theta) is float and type(plant.p_L) is float
+    t = loop.core.t_prev
+    predicted = loop.arx["arx"].predict(*plant.measurement(t + H), 0.5, 0.4, H)
+    assert [type(v) for v in predicted] == [float, float]
