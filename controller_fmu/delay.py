@@ -3,13 +3,13 @@
 In a Jacobi master every FMU steps from the same values, so the command a controller computes
 from the samples at t_k reaches the plant one step later, over [t_k+1, t_k+2]. With
 compensation on, the controller first takes the real samples at t_k (its estimators, observers
-and networks advance exactly as without compensation), then it takes one look-ahead step to
-t_k+1 on measurements predicted for t_k+1, whose state it discards, and the look-ahead's command,
-the one for t_k+1, is output: the plant holds it over [t_k+1, t_k+2], the interval it was
-computed for. With the plant's own next
-sample as the prediction this is the Gauss-Seidel run (docs/hosts.md, the oracle), so all that
-remains is how well the next sample is predicted. Two predictors, both made with the command the
-plant really holds over [t_k, t_k+1] (the one output at the previous step):
+and networks advance exactly as without compensation), then one look-ahead step to t_k+1 on
+measurements predicted for t_k+1, whose state it discards, and the look-ahead's command, the one
+for t_k+1, is output: the plant holds it over [t_k+1, t_k+2], the interval it was computed for.
+With the plant's own next sample as the prediction this is the Gauss-Seidel run (docs/hosts.md,
+the oracle), so all that remains is how well the next sample is predicted. Two predictors, both
+made with the command the plant really holds over [t_k, t_k+1] (the one output at the previous
+step):
 
 - ``"arx"`` (``delay_compensation = 1``, any controller): ``ArxPredictor``, a one-step model of
   the loop's samples identified online by recursive least squares;
