@@ -25,8 +25,8 @@ def step_restored(
     try:
         return step(*args, **kwargs)
     finally:
+        # emptied and refilled: also what the step set for the first time goes, and what it
+        # deleted comes back (and an update into an empty dict copies it whole, the cheaper)
         for attributes, before in saved:
-            if len(attributes) != len(before):  # one the step set for the first time
-                for name in attributes.keys() - before.keys():
-                    del attributes[name]
+            attributes.clear()
             attributes.update(before)

@@ -284,6 +284,21 @@ def test_an_attribute_set_for_the_first_time_in_the_step_is_removed() -> None:
     assert vars(core) == {"x": 1.0}
 
 
+def test_an_attribute_deleted_while_another_is_set_comes_back_and_the_new_one_goes() -> None:
+    class Core:
+        def __init__(self) -> None:
+            self.x, self.y = 1.0, 2.0
+
+        def step(self) -> float:
+            del self.y
+            self.z = 3.0  # as many attributes as before
+            return self.x
+
+    core = Core()
+    assert step_restored(core.step, (core,)) == 1.0
+    assert list(vars(core).items()) == [("x", 1.0), ("y", 2.0)]
+
+
 @pytest.mark.parametrize("controller", ["arc", "eso_bc", "pid"])
 def test_the_learned_predictions_and_the_commands_stay_python_floats(controller: str) -> None:
     """numpy scalars out of the predictor would carry into the look-ahead step, its command, the
