@@ -230,13 +230,14 @@ class ArcController:
         """The datasheet g2 of (12): (D_m/J)(4 beta_e0 k_t0 / V_t0) sqrt(P_s - tanh(c_v u) p_L)."""
         return self._g2_coef * math.sqrt(max(self._P_s - math.tanh(self._c_v * u) * p_L, 0.0))
 
-    def step(self, t: float, theta: float, p_L: float, look_ahead: bool = False) -> float:
+    def step(self, t: float, theta: float, p_L: float, *, look_ahead: bool = False) -> float:
         """One sampled-data step at time t with the measured theta [rad] and p_L [Pa]; returns u.
 
-        ``look_ahead``: the step of ``step_ahead``, whose state is put back after it; it leaves
-        out what cannot change its u: the weight laws (36), (40), (47) (their weights are read
-        from the next step on), the RBF-SMC's observers (its law never reads them) and the
-        diagnostics."""
+        ``look_ahead`` (by keyword only: a fourth positional argument, as the readback loop's
+        u_applied, must not turn it on): the step of ``step_ahead``, whose state is put back
+        after it; it leaves out what cannot change its u: the weight laws (36), (40), (47) (their
+        weights are read from the next step on), the RBF-SMC's observers (its law never reads
+        them) and the diagnostics."""
         lam, k = self._lam, self._k
         dt = 0.0 if self.t_prev is None else t - self.t_prev
         self.t_prev = t

@@ -312,3 +312,12 @@ def test_the_learned_predictions_and_the_commands_stay_python_floats(controller:
     t = loop.core.t_prev
     predicted = loop.arx["arx"].predict(*plant.measurement(t + H), 0.5, 0.4, H)
     assert [type(v) for v in predicted] == [float, float]
+
+
+def test_the_look_ahead_step_is_asked_for_by_keyword_only() -> None:
+    """A fourth positional argument (a host's u_applied or h) must not turn it on silently: that
+    step leaves out the weight laws and the diagnostics."""
+    core = ArcController(**SLOW)
+    core.step(0.0, 0.0, 0.0)
+    with pytest.raises(TypeError):
+        core.step(H, 1e-4, 1e5, 0.5)
