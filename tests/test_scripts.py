@@ -37,6 +37,11 @@ CASES: dict[str, tuple[list[str], str]] = {
         ["--stop", STOP, "--jobs", "2"],
         r"ESO-BC +median +[\d.]+ us +p99",
     ),
+    "controller_step_profile.py": (
+        ["--ssp", "{fmus}/arc_slow.ssp", "--fmu", "{fmus}/ArcController.fmu"]
+        + ["--stop", STOP, "--repeat", "1"],
+        r"\| core step \(ArcController.step\) \| [\d.]+ \|",
+    ),
     "core_profile.py": (["--stop", STOP, "--repeat", "1", "--top", "3"], r"plant +median +[\d.]+"),
     "delay_study.py": (
         ["pid", "gs", "arx", "--stop", STOP, "--after", "0.02"],
@@ -112,6 +117,7 @@ def test_the_script_runs_on_a_tiny_horizon_and_prints_its_table(name: str, packa
         ("delay_study.py", ["pid", "gs", "--stop", STOP], "--after must lie in [0, --stop)"),
         ("memory_per_run.py", ["x.ssp", "--runs", "10"], "--runs must exceed 10"),
         ("plant_step_profile.py", ["--repeat", "0"], "--repeat must be at least 1, not 0"),
+        ("controller_step_profile.py", ["--repeat", "0"], "--repeat must be at least 1, not 0"),
     ],
 )
 def test_a_bad_option_ends_the_script_with_one_line_naming_it(
