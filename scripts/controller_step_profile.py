@@ -2,13 +2,14 @@
 
 The controller's inputs of the ARC loop (``--ssp``, default ``fmus/arc_slow.ssp``, Gauss-Seidel,
 ``--stop`` s: theta, p_L and the readback u_applied) are recorded once and replayed, one set per
-1 ms step, into a fresh ARC (the slow scenario's parameters) per pass; each pass times one layer
-of the same trajectory per step with ``perf_counter_ns`` (the replay is deterministic, so every
-pass steps through the same states), in the order the slave calls them. The readback is the
-pass's own previous output wherever the loop's was (Gauss-Seidel: delay 0), the recorded value
-where the plant clipped it: a replayed ARC reproduces the loop's commands only to about 1e-10
-(the FMU's numpy sums in another order), so recorded readbacks would drift off the detector's
-tolerance of its own outputs.
+1 ms step, into one fresh ARC (the slow scenario's parameters) per layer; the layers step in
+lockstep, one step of each per 1 ms step, their order rotated from step to step (the load of a
+shared machine drifts within seconds: each step's layers see the same load), each timed with
+``perf_counter_ns``. The readback is each instance's own previous output wherever the loop's
+was (Gauss-Seidel: delay 0), the recorded value where the plant clipped it: an ARC replayed in
+this process reproduces the loop's commands only to about 1e-10, so recorded readbacks would
+drift off the detector's tolerance of its own outputs. The layers, in the order the slave calls
+them:
 
 - ``FMI doStep``: the controller FMU's (``--fmu``) fmi2DoStep as the master calls it
   (``ehss.cosim.master``'s binding, the status shim's direct path), timed around the call;
@@ -19,10 +20,11 @@ tolerance of its own outputs.
   finiteness check of the outputs (with the sum of the squared weights for the weight norms);
 - the readback loop's step (``controller_fmu/readback.py``), its ``DelayDetector.update`` alone
   (on a twin detector fed the same values), and the core's step (``controller_fmu/arc.py``)
-  called directly with the command the loop hands it (delay 0 in this order: the readback).
+  called directly as the loop calls it (delay 0 in this order: its command set to the
+  readback).
 
-Prints the median per step [us] of each, best of ``--repeat`` rounds (every pass once per
-round, the order rotated), and the differences that make the breakdown.
+Prints the median per step [us] of each, best of ``--repeat`` lockstep rounds, and the
+differences that make the breakdown.
 
     .venv/bin/python scripts/controller_step_profile.py [--stop 10] [--repeat 5]
         [--ssp fmus/arc_slow.ssp] [--fmu fmus/ArcController.fmu]
@@ -139,27 +141,38 @@ def parts_layer(ctrl: dict[str, float]) -> Layer:
 
 
 def loop_layer(ctrl: dict[str, float]) -> Layer:
-    """The readback loop's step, its detector's update alone (a twin detector fed the same
-    values), and the core's step called directly as the loop calls it at delay 0 (another core
-    of the same parameters, its command set to the readback; its output checked equal)."""
-    loop, core = _slave(ctrl).core, _slave(ctrl).core.core
+    """The readback loop's step, and its detector's update alone (a twin detector fed the same
+    values)."""
+    loop = _slave(ctrl).core
     twin = DelayDetector(loop.detector.tolerance)
 
     def step(k: int, theta: float, p_L: float, sample: float | None) -> dict[str, int]:
         t, y_prev, y_before = k * H, loop.y_prev, loop.y_before
         u_applied = readback(sample, y_prev)
         a = clock()
-        u = loop.step(t, theta, p_L, u_applied, H)
+        loop.step(t, theta, p_L, u_applied, H)
         b = clock()
         twin.update(u_applied, y_prev, y_before)
         c = clock()
-        core.u = u_applied
-        d = clock()
-        u_core = core.step(t, theta, p_L)
-        e = clock()
-        if k >= DelayDetector.CONFIRM and (loop.delay != 0 or u_core != u):
-            raise RuntimeError(f"step {k}: delay {loop.delay}, the direct core's u {u_core!r}")
-        return {"readback loop step": b - a, "detector update": c - b, "core": e - d}
+        if k >= DelayDetector.CONFIRM and loop.delay != 0:
+            raise RuntimeError(f"step {k}: the readback shows delay {loop.delay}, not 0")
+        return {"readback loop step": b - a, "detector update": c - b}
+
+    return step
+
+
+def core_layer(ctrl: dict[str, float]) -> Layer:
+    """The core's step called directly as the readback loop calls it at delay 0 (its command
+    set to the readback: its own previous output)."""
+    core = _slave(ctrl).core.core
+    y_prev = [0.0]
+
+    def step(k: int, theta: float, p_L: float, sample: float | None) -> dict[str, int]:
+        if k >= DelayDetector.CONFIRM:  # before, the loop's detector has not decided yet
+            core.u = readback(sample, y_prev[0])
+        a = clock()
+        y_prev[0] = core.step(k * H, theta, p_L)
+        return {"core": clock() - a}
 
     return step
 
@@ -172,6 +185,7 @@ def lockstep_pass(fmu_path: Path, inputs: Inputs, ctrl: dict[str, float]) -> dic
     with instance(fmu_path, "ctrl") as fmu:
         fmu.initialize(**ctrl)
         layers = [fmi_layer(fmu), slave_layer(ctrl), parts_layer(ctrl), loop_layer(ctrl)]
+        layers.append(core_layer(ctrl))
         times: dict[str, list[int]] = {}
         empty = []
         for k, (theta, p_L, sample) in enumerate(inputs):
