@@ -5,11 +5,8 @@ The controller's inputs of the ARC loop (``--ssp``, default ``fmus/arc_slow.ssp`
 1 ms step, into one fresh ARC (the slow scenario's parameters) per layer; the layers step in
 lockstep, one step of each per 1 ms step, their order rotated from step to step (the load of a
 shared machine drifts within seconds: each step's layers see the same load), each timed with
-``perf_counter_ns``. The readback is each instance's own previous output wherever the loop's
-was (Gauss-Seidel: delay 0), the recorded value where the plant clipped it: an ARC replayed in
-this process reproduces the loop's commands only to about 1e-10, so recorded readbacks would
-drift off the detector's tolerance of its own outputs. The layers, in the order the slave calls
-them:
+``perf_counter_ns`` at the slave's snapped times; every layer's command is checked equal to
+the loop's (the replay is bit for bit). The layers, in the order the slave calls them:
 
 - ``FMI doStep``: the controller FMU's (``--fmu``) fmi2DoStep as the master calls it
   (``ehss.cosim.master``'s binding, the status shim's direct path), timed around the call;
@@ -52,19 +49,24 @@ from fmu_support.slave import _NS
 
 INPUTS = ("theta", "p_L", "u_applied")
 clock = time.perf_counter_ns
-Inputs = list[tuple[float, float, float | None]]  # theta, p_L, readback (None: own output)
+Inputs = list[tuple[float, float, float, float]]  # theta, p_L, u_applied; the loop's u
 
 
-def readback(sample: float | None, y_prev: float) -> float:
-    """The readback at this step: the previous output, or the recorded value where clipped."""
-    return y_prev if sample is None else sample
+def snapped(k: int) -> float:
+    """The start of step k as the slave snaps it (fmu_support/slave.py)."""
+    return round(k * H * _NS) / _NS
+
+
+def same(k: int, layer: str, u: float, recorded: float) -> None:
+    if u != recorded:
+        raise RuntimeError(f"step {k}: the {layer}'s u {u!r} is not the loop's {recorded!r}")
 
 
 def _median_us(ns: list[int]) -> float:
     return statistics.median(ns) / 1e3
 
 
-Layer = Callable[[int, float, float, float | None], dict[str, int]]  # one step -> times [ns]
+Layer = Callable[[int, float, float, float, float], dict[str, int]]  # one step -> times [ns]
 
 
 def fmi_layer(fmu: Instance) -> Layer:
@@ -79,8 +81,8 @@ def fmi_layer(fmu: Instance) -> Layer:
     out_vr, out = (ctypes.c_uint * 1)(fmu.vr["u"]), (ctypes.c_double * 1)()
     perf = time.perf_counter
 
-    def step(k: int, theta: float, p_L: float, sample: float | None) -> dict[str, int]:
-        value[0], value[1], value[2] = theta, p_L, readback(sample, out[0])
+    def step(k: int, theta: float, p_L: float, u_applied: float, u: float) -> dict[str, int]:
+        value[0], value[1], value[2] = theta, p_L, u_applied
         t_arg.value = k * H
         if set_real(c, vr, n, value):
             raise RuntimeError(f"fmi2SetReal failed at step {k}: {fmu.messages[-1:]}")
@@ -89,6 +91,7 @@ def fmi_layer(fmu: Instance) -> Layer:
         elapsed = round((perf() - start) * 1e9)
         if status or get_real(c, out_vr, one, out):
             raise RuntimeError(f"fmi2DoStep failed at step {k}: {fmu.messages[-1:]}")
+        same(k, "FMU", out[0], u)
         return {"fmi": elapsed}
 
     return step
@@ -109,11 +112,13 @@ def slave_layer(ctrl: dict[str, float]) -> Layer:
     slave = _slave(ctrl)
     vr = [v.value_reference for name in INPUTS for v in slave.vars.values() if v.name == name]
 
-    def step(k: int, theta: float, p_L: float, sample: float | None) -> dict[str, int]:
-        slave.set_real(vr, [theta, p_L, readback(sample, slave.u)])
+    def step(k: int, theta: float, p_L: float, u_applied: float, u: float) -> dict[str, int]:
+        slave.set_real(vr, [theta, p_L, u_applied])
         start = clock()
         slave.do_step(k * H, H)
-        return {"slave": clock() - start}
+        elapsed = clock() - start
+        same(k, "slave", slave.u, u)
+        return {"slave": elapsed}
 
     return step
 
@@ -123,8 +128,8 @@ def parts_layer(ctrl: dict[str, float]) -> Layer:
     slave = _slave(ctrl)
     outputs, finite = slave._outputs, math.isfinite
 
-    def step(k: int, theta: float, p_L: float, sample: float | None) -> dict[str, int]:
-        slave.theta, slave.p_L, slave.u_applied = theta, p_L, readback(sample, slave.u)
+    def step(k: int, theta: float, p_L: float, u_applied: float, u: float) -> dict[str, int]:
+        slave.theta, slave.p_L, slave.u_applied = theta, p_L, u_applied
         start_ns, end_ns = round(k * H * _NS), round((k * H + H) * _NS)
         t0 = start_ns / _NS
         a = clock()
@@ -135,6 +140,7 @@ def parts_layer(ctrl: dict[str, float]) -> Layer:
         c = clock()
         finite(sum(outputs(slave)))
         d = clock()
+        same(k, "slave's advance", slave.u, u)
         return {"advance": b - a, "publish": c - b, "outputs check": d - c}
 
     return step
@@ -146,16 +152,16 @@ def loop_layer(ctrl: dict[str, float]) -> Layer:
     loop = _slave(ctrl).core
     twin = DelayDetector(loop.detector.tolerance)
 
-    def step(k: int, theta: float, p_L: float, sample: float | None) -> dict[str, int]:
-        t, y_prev, y_before = k * H, loop.y_prev, loop.y_before
-        u_applied = readback(sample, y_prev)
+    def step(k: int, theta: float, p_L: float, u_applied: float, u: float) -> dict[str, int]:
+        t, y_prev, y_before = snapped(k), loop.y_prev, loop.y_before
         a = clock()
-        loop.step(t, theta, p_L, u_applied, H)
+        u_loop = loop.step(t, theta, p_L, u_applied, H)
         b = clock()
         twin.update(u_applied, y_prev, y_before)
         c = clock()
         if k >= DelayDetector.CONFIRM and loop.delay != 0:
             raise RuntimeError(f"step {k}: the readback shows delay {loop.delay}, not 0")
+        same(k, "readback loop", u_loop, u)
         return {"readback loop step": b - a, "detector update": c - b}
 
     return step
@@ -163,16 +169,18 @@ def loop_layer(ctrl: dict[str, float]) -> Layer:
 
 def core_layer(ctrl: dict[str, float]) -> Layer:
     """The core's step called directly as the readback loop calls it at delay 0 (its command
-    set to the readback: its own previous output)."""
+    set to the readback)."""
     core = _slave(ctrl).core.core
-    y_prev = [0.0]
 
-    def step(k: int, theta: float, p_L: float, sample: float | None) -> dict[str, int]:
+    def step(k: int, theta: float, p_L: float, u_applied: float, u: float) -> dict[str, int]:
         if k >= DelayDetector.CONFIRM:  # before, the loop's detector has not decided yet
-            core.u = readback(sample, y_prev[0])
+            core.u = u_applied
+        t = snapped(k)
         a = clock()
-        y_prev[0] = core.step(k * H, theta, p_L)
-        return {"core": clock() - a}
+        u_core = core.step(t, theta, p_L)
+        elapsed = clock() - a
+        same(k, "core", u_core, u)
+        return {"core": elapsed}
 
     return step
 
@@ -188,10 +196,10 @@ def lockstep_pass(fmu_path: Path, inputs: Inputs, ctrl: dict[str, float]) -> dic
         layers.append(core_layer(ctrl))
         times: dict[str, list[int]] = {}
         empty = []
-        for k, (theta, p_L, sample) in enumerate(inputs):
+        for k, sample in enumerate(inputs):
             r = k % len(layers)
             for layer in layers[r:] + layers[:r]:
-                for name, ns in layer(k, theta, p_L, sample).items():
+                for name, ns in layer(k, *sample).items():
                     times.setdefault(name, []).append(ns)
             start = clock()
             empty.append(clock() - start)
@@ -209,11 +217,8 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--repeat must be at least 1, not {args.repeat}")
     names = [f"ctrl.{n}" for n in (*INPUTS, "u")]
     run = simulate_ssp(args.ssp, stop=args.stop, record=names, quiet=True)
-    theta, p_L, applied, u = (np.asarray(run[n], dtype=float).tolist() for n in names)
-    held = [0.0, *u[:-1]]  # the command held over the step before
-    inputs: Inputs = [
-        (theta[k], p_L[k], None if applied[k] == held[k] else applied[k]) for k in range(len(u))
-    ]
+    columns = [np.asarray(run[n], dtype=float).tolist() for n in names]
+    inputs: Inputs = list(zip(*columns, strict=True))
     ctrl = {k: float(v) for k, v in load_table()["scenarios"]["slow"]["ctrl"].items()}
     best = _best([lockstep_pass(args.fmu, inputs, ctrl) for _ in range(args.repeat)])
     fmi, slave, parts, loop = best["fmi"], best["slave"], best, best
