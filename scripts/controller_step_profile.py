@@ -221,8 +221,8 @@ def main(argv: list[str] | None = None) -> None:
     inputs: Inputs = list(zip(*columns, strict=True))
     ctrl = {k: float(v) for k, v in load_table()["scenarios"]["slow"]["ctrl"].items()}
     best = _best([lockstep_pass(args.fmu, inputs, ctrl) for _ in range(args.repeat)])
-    fmi, slave, parts, loop = best["fmi"], best["slave"], best, best
-    inside = parts["advance"] + parts["publish"] + parts["outputs check"]
+    fmi, slave, core = best["fmi"], best["slave"], best["core"]
+    inside = best["advance"] + best["publish"] + best["outputs check"]
     print(f"ARC slow loop's inputs, 0-{args.stop:g} s; median per step [us], best of {args.repeat}")
     print("| part | us |")
     print("| --- | ---: |")
@@ -231,17 +231,17 @@ def main(argv: list[str] | None = None) -> None:
         ("  the FMI call itself (FMI doStep - slave do_step)", fmi - slave),
         ("slave do_step", slave),
         ("  do_step's checks (do_step - its parts)", slave - inside),
-        ("  advance (the readback loop and the core, through the slave)", parts["advance"]),
-        ("  publish (6 diagnostics copied)", parts["publish"]),
-        ("  outputs check (7 outputs and the squared weights)", parts["outputs check"]),
-        ("readback loop step", loop["readback loop step"]),
+        ("  advance (the readback loop and the core, through the slave)", best["advance"]),
+        ("  publish (6 diagnostics copied)", best["publish"]),
+        ("  outputs check (7 outputs and the squared weights)", best["outputs check"]),
+        ("readback loop step", best["readback loop step"]),
         (
             "  the loop around the core (loop step - core step)",
-            loop["readback loop step"] - loop["core"],
+            best["readback loop step"] - core,
         ),
-        ("  of it, DelayDetector.update", loop["detector update"]),
-        ("core step (ArcController.step)", loop["core"]),
-        ("FMI doStep - core step (all around the core)", fmi - loop["core"]),
+        ("  of it, DelayDetector.update", best["detector update"]),
+        ("core step (ArcController.step)", core),
+        ("FMI doStep - core step (all around the core)", fmi - core),
     ]
     for label, us in rows:
         print(f"| {label} | {us:.2f} |")
