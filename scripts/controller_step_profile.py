@@ -30,14 +30,13 @@ differences that make the breakdown.
 from __future__ import annotations
 
 import ctypes
-import math
 import statistics
 import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from plant_step_profile import H, _best
+from plant_step_profile import H, _best, slave_parts_ns
 from study_runner import study_parser
 
 from controller_fmu.readback import DelayDetector
@@ -126,22 +125,12 @@ def slave_layer(ctrl: dict[str, float]) -> Layer:
 def parts_layer(ctrl: dict[str, float]) -> Layer:
     """What TableSlave._step calls, one by one: advance, publish, the outputs' check."""
     slave = _slave(ctrl)
-    outputs, finite = slave._outputs, math.isfinite
 
     def step(k: int, theta: float, p_L: float, u_applied: float, u: float) -> dict[str, int]:
         slave.theta, slave.p_L, slave.u_applied = theta, p_L, u_applied
-        start_ns, end_ns = round(k * H * _NS), round((k * H + H) * _NS)
-        t0 = start_ns / _NS
-        a = clock()
-        slave.advance(t0, end_ns / _NS - t0)
-        b = clock()
-        slave._next_ns = end_ns
-        slave.publish()
-        c = clock()
-        finite(sum(outputs(slave)))
-        d = clock()
+        parts = slave_parts_ns(slave, k)
         same(k, "slave's advance", slave.u, u)
-        return {"advance": b - a, "publish": c - b, "outputs check": d - c}
+        return parts
 
     return step
 

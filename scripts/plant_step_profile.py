@@ -113,27 +113,30 @@ def slave_pass(u: np.ndarray, plant: dict[str, float]) -> float:
     return _median_us(times)
 
 
+def slave_parts_ns(slave: Any, k: int) -> dict[str, int]:
+    """Step k of what TableSlave._step calls, each part timed: advance, publish, the outputs'
+    finiteness check [ns] (the slave's inputs already set)."""
+    start_ns, end_ns = round(k * H * _NS), round((k * H + H) * _NS)
+    t0 = start_ns / _NS
+    a = clock()
+    slave.advance(t0, end_ns / _NS - t0)
+    b = clock()
+    slave._next_ns = end_ns
+    slave.publish()
+    c = clock()
+    math.isfinite(sum(slave._outputs(slave)))
+    d = clock()
+    return {"advance": b - a, "publish": c - b, "outputs check": d - c}
+
+
 def parts_pass(u: np.ndarray, plant: dict[str, float]) -> dict[str, float]:
     """What TableSlave._step calls, one by one: advance, publish, the outputs' check."""
     slave = _slave(plant)
     times: dict[str, list[int]] = {"advance": [], "publish": [], "outputs check": []}
-    outputs, finite = slave._outputs, math.isfinite
     for k in range(len(u)):
         slave.u = float(u[k])
-        start_ns = round(k * H * _NS)
-        end_ns = round((k * H + H) * _NS)
-        t0 = start_ns / _NS
-        a = clock()
-        slave.advance(t0, end_ns / _NS - t0)
-        b = clock()
-        slave._next_ns = end_ns
-        slave.publish()
-        c = clock()
-        finite(sum(outputs(slave)))
-        d = clock()
-        times["advance"].append(b - a)
-        times["publish"].append(c - b)
-        times["outputs check"].append(d - c)
+        for name, ns in slave_parts_ns(slave, k).items():
+            times[name].append(ns)
     return {name: _median_us(ns) for name, ns in times.items()}
 
 
