@@ -36,7 +36,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from plant_step_profile import H, _best, slave_parts_ns
+from plant_step_profile import H, _best, initialized_slave, slave_parts_ns
 from study_runner import study_parser
 
 from controller_fmu.readback import DelayDetector
@@ -97,13 +97,7 @@ def fmi_layer(fmu: Instance) -> Layer:
 
 
 def _slave(ctrl: dict[str, float]) -> ArcControllerSlave:
-    slave = ArcControllerSlave(instance_name="probe", resources="/tmp", visible=False, logger=None)
-    slave.setup_experiment(0.0, None, None)
-    slave.enter_initialization_mode()
-    for name, value in ctrl.items():
-        setattr(slave, name, value)
-    slave.exit_initialization_mode()
-    return slave
+    return initialized_slave(ArcControllerSlave, ctrl)
 
 
 def slave_layer(ctrl: dict[str, float]) -> Layer:

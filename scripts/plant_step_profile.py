@@ -91,14 +91,19 @@ def fmi_pass(fmu_path: Path, u: np.ndarray, plant: dict[str, float], binding: st
     return _median_us(times)
 
 
-def _slave(plant: dict[str, float]) -> EhssPlantSlave:
-    slave = EhssPlantSlave(instance_name="probe", resources="/tmp", visible=False, logger=None)
+def initialized_slave(cls: Any, values: dict[str, float]) -> Any:
+    """A slave of ``cls`` called directly (no FMU), its parameters set, initialized."""
+    slave = cls(instance_name="probe", resources="/tmp", visible=False, logger=None)
     slave.setup_experiment(0.0, None, None)
     slave.enter_initialization_mode()
-    for name, value in plant.items():
+    for name, value in values.items():
         setattr(slave, name, value)
     slave.exit_initialization_mode()
     return slave
+
+
+def _slave(plant: dict[str, float]) -> EhssPlantSlave:
+    return initialized_slave(EhssPlantSlave, plant)
 
 
 def slave_pass(u: np.ndarray, plant: dict[str, float]) -> float:
