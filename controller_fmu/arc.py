@@ -409,7 +409,7 @@ class ArcController:
         (docs/deviations.md, "The ARC in Jacobi hosts", *The margin kept*)."""
         c = self.DELAY_GAIN_MARGIN if on else 1.0
         if c != self._delay_margin:
-            self.dob2 = _with_kappa(self.dob2, self.params["kappa2"] * c)
+            self.dob2.retune(self.params["kappa2"] * c)
         self._delay_margin = c
         self._g2_coef = self._g2_coef_nominal * c
         self._g2_min = self._g2_min_nominal * c
@@ -443,17 +443,6 @@ class ArcController:
         d = self.diag
         d.update(zip(WEIGHT_NORMS, self.weight_norms(), strict=True))
         return d
-
-
-def _with_kappa(
-    observer: DisturbanceObserver | Type2DisturbanceObserver, kappa: float
-) -> DisturbanceObserver | Type2DisturbanceObserver:
-    """An observer of the same kind with the time constant kappa, carrying the state."""
-    new = type(observer)(kappa)
-    new.d_hat, new.rate = observer.d_hat, observer.rate
-    if isinstance(observer, Type2DisturbanceObserver):
-        new.q = observer.q
-    return new
 
 
 class RbfSmcController(ArcController):

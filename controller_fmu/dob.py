@@ -37,11 +37,15 @@ class DisturbanceObserver:
     """One line of eq. (37): d_hat' = (r - d_hat) / kappa, with its rate kept for eq. (43)."""
 
     def __init__(self, kappa: float) -> None:
+        self.retune(kappa)
+        self.d_hat = 0.0
+        self.rate = 0.0  # d_hat', eq. (37), at the latest residual
+
+    def retune(self, kappa: float) -> None:
+        """The time constant kappa from now on; the estimate and its rate carry on."""
         if not kappa > 0.0:
             raise ValueError(f"kappa = {kappa!r} s must be positive")
         self.kappa = float(kappa)
-        self.d_hat = 0.0
-        self.rate = 0.0  # d_hat', eq. (37), at the latest residual
         self._decays: dict[float, float] = {}  # exp(-dt / kappa) for each dt seen
 
     def reset(self) -> None:
@@ -77,13 +81,17 @@ class Type2DisturbanceObserver:
     """
 
     def __init__(self, kappa: float) -> None:
+        self.retune(kappa)
+        self.d_hat = 0.0
+        self.q = 0.0
+        self.rate = 0.0
+
+    def retune(self, kappa: float) -> None:
+        """The time constant kappa from now on; the estimate, q and the rate carry on."""
         if not kappa > 0.0:
             raise ValueError(f"kappa = {kappa!r} s must be positive")
         self.kappa = float(kappa)
         self.w = 1.0 / self.kappa
-        self.d_hat = 0.0
-        self.q = 0.0
-        self.rate = 0.0
         self._phis: dict[float, tuple[float, float, float, float]] = {}  # exp(A dt) by dt
 
     def reset(self) -> None:

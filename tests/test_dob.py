@@ -173,3 +173,24 @@ def test_type2_d1_observer_fed_by_the_differentiator_finds_a_constant_disturbanc
         if t > 1.0:
             errors.append(abs(dob.d_hat - d1))
     assert max(errors) < 0.01 * d1
+
+
+@pytest.mark.parametrize("kind", [DisturbanceObserver, Type2DisturbanceObserver])
+def test_a_retuned_observer_carries_its_state_into_the_new_time_constant(kind: type) -> None:
+    """retune (the ARC's kappa2 x c at one step of delay): the state carries on and the steps
+    after it are those of an observer built with the new kappa from that state."""
+    observer = kind(0.01)
+    for k in range(50):
+        observer.update(math.sin(0.1 * k), T)
+    state = dict(vars(observer))
+    observer.retune(0.0115)
+    fresh = kind(0.0115)
+    for name in ("d_hat", "rate", "q"):
+        if name in state:
+            assert getattr(observer, name) == state[name]
+            setattr(fresh, name, state[name])
+    for k in range(50, 80):
+        assert observer.update(math.sin(0.1 * k), T) == fresh.update(math.sin(0.1 * k), T)
+        assert observer.rate == fresh.rate
+    with pytest.raises(ValueError, match="kappa"):
+        observer.retune(0.0)
