@@ -2,7 +2,9 @@
 monolithically (the cores called directly, as ehss/monolithic.py does) for 5 s on the slow
 scenario.
 
-Prints the median and mean of the ARC core step, of its published diagnostics (what the
+Prints the median and mean of the ARC core step, of the part of it in its two differentiators
+(27), (28) (timed directly, each call wrapped: the wrappers add well under 1 us to the ARC
+step), of its published diagnostics (what the
 controller FMU copies out after a step) and of the plant core step, best of ``--repeat`` runs
 (timings per call with perf_counter); then a cProfile of one run: each module's share of the own
 time (tottime) of the two cores, and the functions that cost most, per 1 ms step.
@@ -23,6 +25,7 @@ import pstats
 import statistics
 import time
 from collections import defaultdict
+from collections.abc import Callable
 
 from study_runner import assignments, study_parser
 
@@ -44,13 +47,38 @@ def arc(overrides: dict[str, float]) -> ArcController:
     return ArcController(**(SCENARIOS["slow"] | overrides))
 
 
+def _timed_differentiators(ctrl: ArcController, spent: list[float]) -> None:
+    """Wrap the ARC's two differentiators' ``update`` so that each call's duration is added to
+    ``spent[0]`` (timed directly: cProfile, which charges every call, understates a loop that
+    makes none)."""
+    clock = time.perf_counter
+    for differentiator in (ctrl.diff_theta, ctrl.diff_x3):
+        update = differentiator.update
+
+        def timed(*args: float, _update: Callable[..., list[float]] = update) -> list[float]:
+            start = clock()
+            z = _update(*args)
+            spent[0] += clock() - start
+            return z
+
+        differentiator.update = timed  # type: ignore[method-assign]
+
+
 def timed_run(seconds: float, overrides: dict[str, float]) -> dict[str, list[float]]:
     plant, ctrl = EhssPlant(), arc(overrides)
     clock = time.perf_counter
-    times: dict[str, list[float]] = {"arc": [], "diagnostics": [], "plant": []}
+    spent = [0.0]
+    _timed_differentiators(ctrl, spent)
+    times: dict[str, list[float]] = {
+        "arc": [],
+        "  of it (27), (28)": [],
+        "diagnostics": [],
+        "plant": [],
+    }
     for k in range(round(seconds / H)):
         t = k * H
         theta, p_L = plant.measurement(t)
+        spent[0] = 0.0
         t0 = clock()
         u = ctrl.step(t, theta, p_L)
         t1 = clock()
@@ -59,6 +87,7 @@ def timed_run(seconds: float, overrides: dict[str, float]) -> dict[str, list[flo
         plant.step(t, H, u)
         t3 = clock()
         times["arc"].append(t1 - t0)
+        times["  of it (27), (28)"].append(spent[0])
         times["diagnostics"].append(t2 - t1)
         times["plant"].append(t3 - t2)
     return times
