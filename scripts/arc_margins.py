@@ -21,7 +21,8 @@ Each criterion runs the plant core and a controller core in the plain closed loo
   (``sampled_gain_range``);
 - draws (only when asked for): the delay criterion on 17 plants within 2 % of Table 1's k_t
   (``--draw-parameters``: of other parameters too, each its own ensemble; the friction B, tau_c0,
-  tau_s0 together on 9 plants within 10 %);
+  tau_s0 together on 9 plants within 10 %); ``--readback``: the Jacobi runs as the FMUs run
+  them with the readback connected;
 - frontier (only when asked for): the short probes of the frontier tables (``frontier``).
 
     .venv/bin/python scripts/arc_margins.py                       # every criterion, the default
@@ -29,7 +30,7 @@ Each criterion runs the plant core and a controller core in the plain closed loo
     .venv/bin/python scripts/arc_margins.py --only gain --factors 1 2 --stop 4
     .venv/bin/python scripts/arc_margins.py --only draws --stop 3
     .venv/bin/python scripts/arc_margins.py --only draws --stop 3 \
-        --draw-parameters k_t beta_e J V_t friction
+        --draw-parameters k_t beta_e J V_t friction [--readback]
     .venv/bin/python scripts/arc_margins.py --only frontier --set lam=500 --l-theta 6e7
 """
 
@@ -48,6 +49,7 @@ from controller_fmu.arc import ArcController
 from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.levant import levant_gains
+from controller_fmu.readback import ReadbackLoop
 from controller_fmu.trajectories import SCENARIOS
 from ehss.components.monolithic import Compensated, run_closed_loop
 from ehss.studies.metrics import tracking_metrics
@@ -149,6 +151,7 @@ class Run(NamedTuple):
     compensation: int = 0
     plant: tuple[tuple[str, float], ...] = ()
     gains: tuple[tuple[str, float], ...] = ()
+    readback: bool = False  # run as the FMUs do with the readback connected (ReadbackLoop)
 
 
 def run(job: Run) -> tuple[float, float]:
@@ -156,10 +159,12 @@ def run(job: Run) -> tuple[float, float]:
     plant = EhssPlant(c_f=job.c_f, **dict(job.plant))
     gains = dict(job.gains) if job.controller == "ARC" else {}
     core = CONTROLLERS[job.controller](**(SCENARIOS[job.scenario] | gains))
-    if job.compensation:
+    if job.readback:  # the controller FMU's loop: it sees the delay and picks its compensation
+        core = ReadbackLoop(core, OneStepAhead.PREDICTORS[0])
+    elif job.compensation:
         core = Compensated(core, OneStepAhead.PREDICTORS[job.compensation - 1], H)
     try:
-        record = run_closed_loop(plant, core, job.stop, H, order=job.order)
+        record = run_closed_loop(plant, core, job.stop, H, order=job.order, readback=job.readback)
     except FloatingPointError:  # the plant integrator gives up under a limit cycle
         return math.inf, math.inf
     m = tracking_metrics(record["theta_true"] - record["theta_ref"], record["u"])
@@ -232,11 +237,22 @@ def draw_plants(parameter: str) -> list[tuple[float, dict[str, float]]]:
 def delay_draws(args: argparse.Namespace, gains: tuple) -> None:
     """The delay criterion over near-nominal plants (k_t x 0.98-1.02, 17 plants, and the
     ensembles of ``--draw-parameters``): where a case's maximum is a break-away from stiction,
-    its Jacobi / Gauss-Seidel ratio is a draw over them."""
+    its Jacobi / Gauss-Seidel ratio is a draw over them. ``--readback``: the Jacobi runs as the
+    FMUs with the readback connected run them (``ReadbackLoop``: the delay detected from the
+    start, then the learned predictor)."""
     ensembles = {name: draw_plants(name) for name in args.draw_parameters}
+    jacobi = "Jacobi through the readback" if args.readback else "Jacobi (learned predictor)"
     jobs = {
         (name, s, c_f, f, order): Run(
-            "ARC", s, c_f, args.stop, order, int(order == "jacobi"), tuple(plant.items()), gains
+            "ARC",
+            s,
+            c_f,
+            args.stop,
+            order,
+            int(order == "jacobi" and not args.readback),
+            tuple(plant.items()),
+            gains,
+            readback=order == "jacobi" and args.readback,
         )
         for name, plants in ensembles.items()
         for s, c_f in CASES
@@ -247,7 +263,7 @@ def delay_draws(args: argparse.Namespace, gains: tuple) -> None:
     for name, plants in ensembles.items():
         factors = [f for f, _ in plants]
         print(
-            f"\ndelay draws: Jacobi (learned predictor) / Gauss-Seidel M_e on {len(plants)} "
+            f"\ndelay draws: {jacobi} / Gauss-Seidel M_e on {len(plants)} "
             f"plants {name} x {factors[0]:g}-{factors[-1]:g}, 0-{args.stop:g} s "
             f"(limit {DELAY_RATIO})"
         )
@@ -438,6 +454,11 @@ def main(argv: list[str] | None = None) -> None:
         choices=("k_t", "beta_e", "J", "V_t", "friction"),
         default=["k_t"],
         help="the ensembles of --only draws (k_t)",
+    )
+    parser.add_argument(
+        "--readback",
+        action="store_true",
+        help="--only draws: the Jacobi runs through the readback, as the FMUs run them",
     )
     parser.add_argument(
         "--jacobi-compensation",
