@@ -78,10 +78,12 @@ L_THETA_SETTLING = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as p
 L_THETA = 1e8  # [rad/s4]
 _ZETA = levant_gains(3, L_THETA)
 # Livne-Levant sub-steps per sample of (27) and (28): the discrete differentiator's own sampling
-# error scales as L tau^2 (tau = T / substeps). At L_THETA = 1e8, 30 sub-steps bring L tau^2 to
-# 0.11 rad/s2, below the 0.4 of L = 4e7 with 10, and the noise-free chattering index of slow
-# c_f = 0 (0-4 s) from 0.013 V (10 sub-steps) to 0.006 V, that of L = 4e7 with 10.
-DIFF_SUBSTEPS = 30
+# error scales as L tau^2 (tau = T / substeps). At L_THETA = 1e8, 20 sub-steps bring L tau^2 to
+# 0.25 rad/s2, below the 0.4 of L = 4e7 with 10, and the noise-free chattering index of slow
+# c_f = 0 (0-10 s) from 0.0115 V (10 sub-steps) to 0.0054 V, that of 30 sub-steps; every margin
+# criterion holds at 20 as at 30, where 10 and 15 fail the delay criterion on near-nominal
+# plants (docs/deviations.md, "The ARC under sensor noise", *The sub-steps*).
+DIFF_SUBSTEPS = 20
 
 # The plant-gain ratio estimate (docs/deviations.md, "The ARC's plant-gain estimate"): the law
 # and the d2 observer (37) use g2_hat = rho_hat g2_nominal + g2_net, rho_hat the least-squares

@@ -26,11 +26,11 @@ from ehss.components.monolithic import run_closed_loop
 from ehss.studies.metrics import START_S, start_and_after_max_deg, tracking_metrics
 from plant_fmu.model import EhssPlant
 
-# The default (lambda 450, k 175, phi 40, (27) with its known input at L 1e8 with 30 sub-steps,
-# type-2 observers, the d1 line in the velocity form of (37) with kappa1 = 5 ms), measured over
-# 0-10 s at 1 ms (scripts/arc_margins.py --only nominal --stop-nominal 10): 0.0429 / 0.0591 /
-# 0.0586 / 0.0474 deg (the printed surface lambda 1000, k 150: 0.0396 / 0.0490 / 0.0531 /
-# 0.0413 deg)
+# The default (lambda 450, k 175, phi 40, (27) with its known input at L 1e8 with 20 sub-steps,
+# type-2 observers, the d1 line in the velocity form of (37) with kappa1 = 5 ms, the plant-gain
+# estimate), measured over 0-10 s at 1 ms (scripts/arc_margins.py --only nominal --stop-nominal
+# 10): 0.0396 / 0.0587 / 0.0557 / 0.0449 deg (the printed surface lambda 1000, k 150, with
+# --set lam=1000 --set k=150: 0.0361 / 0.0484 / 0.0527 / 0.0399 deg)
 MAX_ERROR_REACHED_DEG = 0.07
 SLOW_SMOOTHED_FLOOR_DEG = 0.06
 SLOW_SMOOTHED_AFTER_START_DEG = 0.04

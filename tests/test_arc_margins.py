@@ -146,7 +146,7 @@ def test_the_fast_trajectory_carries_more_noise_into_u_until_l_theta_bounds_its_
     """Open loop (scripts/arc_noise_paths.py; docs/deviations.md, "The ARC under sensor noise"):
     at L_theta = 4e7 with 10 sub-steps the fast trajectory's command carries about 1.6 times the
     slow one's theta and p_L noise (its d1 residual outruns L, and (27) leaves its exact regime);
-    at L_theta = 8e7 with 20 sub-steps both carry the same, and at the default 1e8 with 30."""
+    at L_theta = 8e7 with 20 sub-steps both carry the same, and at the default 1e8 with 20."""
     noise = (1e-6, 1e4)
     lower = {f"zeta{i + 1}": g for i, g in enumerate(levant_gains(3, 4e7))}
     lower["diff_substeps"] = 10
