@@ -14,7 +14,8 @@ Each criterion runs the plant core and a controller core in the plain closed loo
 - gain: the plant-gain factor f applied through k_t, through 4 beta_e / V_t (beta_e), through both
   (sqrt(f) on each) and the friction B, tau_c0, tau_s0 together +-30 % (the plants of
   ssp/sweeps/margins.toml), c_f = 0, both trajectories, both
-  orders (the ARC in Jacobi order with ``--jacobi-compensation``, the ESO-BC as shipped); a plant
+  orders (the ARC in Jacobi order with ``--jacobi-compensation``, the ESO-BC as shipped; with
+  ``--readback`` both through the readback, as their FMUs run them); a plant
   holds when M_e <= 2x the controller's own nominal max (Gauss-Seidel, as docs/robustness.md's
   margins) and the chattering index <= 0.02 V. The ARC must hold wherever the ESO-BC does;
 - analysis: the stable plant-gain range of the sampled loop with exact states
@@ -314,6 +315,8 @@ def gain(args: argparse.Namespace, gains: tuple) -> None:
 
     def job(name: str, s: str, order: tuple[str, int], plant: tuple[str, float]) -> Run:
         params = tuple(plant_variant(*plant).items())
+        if args.readback and order[0] == "jacobi":  # as the FMUs run it: from its readback
+            return Run(name, s, 0.0, args.stop, "jacobi", 0, params, gains, readback=True)
         return Run(name, s, 0.0, args.stop, order[0], order[1], params, gains)
 
     jobs = [
@@ -327,8 +330,12 @@ def gain(args: argparse.Namespace, gains: tuple) -> None:
     print(
         f"\ngain: M_e [deg] / chattering [V], c_f = 0, 0-{args.stop:g} s; '*' holds (M_e <= "
         f"{GAIN_RATIO}x the controller's nominal Gauss-Seidel M_e, chattering <= "
-        f"{CHATTER_LIMIT_V} V); ARC Jacobi "
-        f"with delay_compensation = {args.jacobi_compensation}"
+        f"{CHATTER_LIMIT_V} V); "
+        + (
+            "Jacobi through the readback, as the FMUs"
+            if args.readback
+            else f"ARC Jacobi with delay_compensation = {args.jacobi_compensation}"
+        )
     )
     missing = []
     for s in ("slow", "fast"):
@@ -458,7 +465,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--readback",
         action="store_true",
-        help="--only draws: the Jacobi runs through the readback, as the FMUs run them",
+        help="--only draws, gain: the Jacobi runs through the readback, as the FMUs run them",
     )
     parser.add_argument(
         "--jacobi-compensation",

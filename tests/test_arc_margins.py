@@ -167,11 +167,14 @@ def test_the_study_scripts_run_on_a_tiny_horizon(capsys, tmp_path: Path) -> None
     """scripts/arc_margins.py and scripts/arc_adaptation.py end to end on 0.05 s."""
     arc_margins.main(["--only", "analysis", "nominal", "--stop-nominal", "0.05", "--jobs", "1"])
     arc_margins.main(["--only", "draws", "--readback", "--stop", "0.05", "--jobs", "1"])
+    gain = ["--only", "gain", "--readback", "--factors", "2", "--stop", "0.05", "--jobs", "1"]
+    arc_margins.main(gain)
     png = tmp_path / "g2.png"
     arc_adaptation.main(["--stop", "0.05", "--factors", "2", "--jobs", "1", "--png", str(png)])
     out = capsys.readouterr().out
     assert "stable plant-gain factors" in out and "slow c_f=100" in out
     assert "Jacobi through the readback / Gauss-Seidel M_e on 17 plants k_t" in out
+    assert "Jacobi through the readback, as the FMUs" in out
     assert "k_t x2, estimate, gamma_g2 0.1 (default)" in out and png.stat().st_size > 0
     arc_noise_paths.main(["--stop", "0.05"])
     assert "d1_rate" in capsys.readouterr().out
