@@ -72,7 +72,7 @@ KAPPA1_VELOCITY = 2.0 * KAPPA_PRINTED  # 10 ms
 # Below about 8e7 the fast trajectory's residual outruns L: (27) leaves its exact regime and its
 # command carries 1.6 times the slow one's theta and p_L noise, past the 0.03 V of the noise
 # criterion; from 8e7 both carry the same. 1e8 (a settling time of 3.9 ms) with DIFF_SUBSTEPS
-# keeps the noise index at 0.020-0.025 V with the nominal M_e unchanged.
+# keeps the noise index at 0.019-0.026 V with the nominal M_e unchanged.
 D1_BOUND = 1.5e3  # [rad/s2], amplitude of d1 in (61) (Assumption 3)
 L_THETA_SETTLING = D1_BOUND / KAPPA_PRINTED**2  # 6e7 rad/s4, kappa1 = 5 ms as printed
 L_THETA = 1e8  # [rad/s4]
@@ -80,7 +80,7 @@ _ZETA = levant_gains(3, L_THETA)
 # Livne-Levant sub-steps per sample of (27) and (28): the discrete differentiator's own sampling
 # error scales as L tau^2 (tau = T / substeps). At L_THETA = 1e8, 20 sub-steps bring L tau^2 to
 # 0.25 rad/s2, below the 0.4 of L = 4e7 with 10, and the noise-free chattering index of slow
-# c_f = 0 (0-10 s) from 0.0115 V (10 sub-steps) to 0.0054 V, that of 30 sub-steps; every margin
+# c_f = 0 (0-10 s) from 0.0115 V (10 sub-steps) to 0.0054 V (0.0053 at 30); every margin
 # criterion holds at 20 as at 30, where 10 and 15 fail the delay criterion on near-nominal
 # plants (docs/deviations.md, "The ARC under sensor noise", *The sub-steps*).
 DIFF_SUBSTEPS = 20

@@ -14,8 +14,8 @@ Each criterion runs the plant core and a controller core in the plain closed loo
 - gain: the plant-gain factor f applied through k_t, through 4 beta_e / V_t (beta_e), through both
   (sqrt(f) on each) and the friction B, tau_c0, tau_s0 together +-30 % (the plants of
   ssp/sweeps/margins.toml), c_f = 0, both trajectories, both
-  orders (the ARC in Jacobi order with ``--jacobi-compensation``, the ESO-BC as shipped; with
-  ``--readback`` both through the readback, as their FMUs run them); a plant
+  orders (the ARC in Jacobi order with ``--jacobi-compensation``, the ESO-BC's bare core
+  uncompensated; with ``--readback`` both through the readback, as their FMUs run them); a plant
   holds when M_e <= 2x the controller's own nominal max (Gauss-Seidel, as docs/robustness.md's
   margins) and the chattering index <= 0.02 V. The ARC must hold wherever the ESO-BC does;
 - analysis: the stable plant-gain range of the sampled loop with exact states
@@ -32,6 +32,7 @@ Each criterion runs the plant core and a controller core in the plain closed loo
     .venv/bin/python scripts/arc_margins.py --only draws --stop 3
     .venv/bin/python scripts/arc_margins.py --only draws --stop 3 \
         --draw-parameters k_t beta_e J V_t friction [--readback]
+    .venv/bin/python scripts/arc_margins.py --only gain --readback --factors 1.96 2 2.04
     .venv/bin/python scripts/arc_margins.py --only frontier --set lam=500 --l-theta 6e7
 """
 
@@ -51,6 +52,7 @@ from controller_fmu.delay import OneStepAhead
 from controller_fmu.eso_bc import EsoBcController
 from controller_fmu.levant import levant_gains
 from controller_fmu.readback import ReadbackLoop
+from controller_fmu.slaves import DELAY_FORGETTING, ArcControllerSlave, EsoBcControllerSlave
 from controller_fmu.trajectories import SCENARIOS
 from ehss.components.monolithic import Compensated, run_closed_loop
 from ehss.studies.metrics import tracking_metrics
@@ -71,6 +73,11 @@ FACTORS = (0.5, 0.7, 1.0, 1.5, 2.0, 2.5)
 PATHS = ("k_t", "beta_e", "both")
 FRICTION = ("B", "tau_c0", "tau_s0")  # scaled together by the "friction" variant
 CONTROLLERS: dict[str, Callable[..., Any]] = {"ARC": ArcController, "ESO-BC": EsoBcController}
+# the predictor each controller FMU compensates a detected delay with (its delay_predictor default)
+FMU_DELAY_PREDICTOR = {
+    "ARC": ArcControllerSlave.DELAY_PREDICTOR,
+    "ESO-BC": EsoBcControllerSlave.DELAY_PREDICTOR,
+}
 _PLANT_DEFAULTS = {p.name: p.default for p in PLANT_PARAMETERS}
 
 
@@ -161,7 +168,8 @@ def run(job: Run) -> tuple[float, float]:
     gains = dict(job.gains) if job.controller == "ARC" else {}
     core = CONTROLLERS[job.controller](**(SCENARIOS[job.scenario] | gains))
     if job.readback:  # the controller FMU's loop: it sees the delay and picks its compensation
-        core = ReadbackLoop(core, OneStepAhead.PREDICTORS[0])
+        predictor = OneStepAhead.PREDICTORS[FMU_DELAY_PREDICTOR[job.controller] - 1]
+        core = ReadbackLoop(core, predictor, None, DELAY_FORGETTING.default)
     elif job.compensation:
         core = Compensated(core, OneStepAhead.PREDICTORS[job.compensation - 1], H)
     try:
@@ -332,7 +340,7 @@ def gain(args: argparse.Namespace, gains: tuple) -> None:
         f"{GAIN_RATIO}x the controller's nominal Gauss-Seidel M_e, chattering <= "
         f"{CHATTER_LIMIT_V} V); "
         + (
-            "Jacobi through the readback, as the FMUs"
+            "Jacobi through the readback, as the FMUs run them"
             if args.readback
             else f"ARC Jacobi with delay_compensation = {args.jacobi_compensation}"
         )
@@ -465,7 +473,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--readback",
         action="store_true",
-        help="--only draws, gain: the Jacobi runs through the readback, as the FMUs run them",
+        help="--only draws, gain: the Jacobi runs through the readback, as the FMUs run them "
+        "(in place of --jacobi-compensation; --only delay, noise, nominal are unaffected)",
     )
     parser.add_argument(
         "--jacobi-compensation",

@@ -2,12 +2,13 @@
 monolithically (the cores called directly, as ehss/monolithic.py does) for 5 s on the slow
 scenario.
 
-Prints the median and mean of the ARC core step, of the part of it in its two differentiators
-(27), (28) (timed directly, each call wrapped: the wrappers add well under 1 us to the ARC
-step), of its published diagnostics (what the
-controller FMU copies out after a step) and of the plant core step, best of ``--repeat`` runs
-(timings per call with perf_counter); then a cProfile of one run: each module's share of the own
-time (tottime) of the two cores, and the functions that cost most, per 1 ms step.
+Prints, best of ``--repeat`` runs (timings per call with perf_counter), the median and mean of:
+the ARC core step; the part of it in its two differentiators (27), (28), timed directly with each
+call wrapped (the wrappers' own cost is in the ARC step too); its published diagnostics (what the
+controller FMU copies out after a step); and the plant core step. Then the differentiators' share
+of the ARC step within each run, and a cProfile of one run: each module's share of the own time
+(tottime) of the two cores, and the functions that cost most, per 1 ms step. cProfile charges
+every call, so it understates the differentiators, whose loops make none.
 
     .venv/bin/python scripts/core_profile.py [--repeat 5] [--stop 5] [--diff-substeps N]
         [--set NAME=VALUE ...]
@@ -55,9 +56,11 @@ def _timed_differentiators(ctrl: ArcController, spent: list[float]) -> None:
     for differentiator in (ctrl.diff_theta, ctrl.diff_x3):
         update = differentiator.update
 
-        def timed(*args: float, _update: Callable[..., list[float]] = update) -> list[float]:
+        def timed(
+            *args: float, _update: Callable[..., list[float]] = update, **kwargs: float
+        ) -> list[float]:
             start = clock()
-            z = _update(*args)
+            z = _update(*args, **kwargs)
             spent[0] += clock() - start
             return z
 
@@ -71,7 +74,7 @@ def timed_run(seconds: float, overrides: dict[str, float]) -> dict[str, list[flo
     _timed_differentiators(ctrl, spent)
     times: dict[str, list[float]] = {
         "arc": [],
-        "  of it (27), (28)": [],
+        "(27), (28)": [],
         "diagnostics": [],
         "plant": [],
     }
@@ -87,7 +90,7 @@ def timed_run(seconds: float, overrides: dict[str, float]) -> dict[str, list[flo
         plant.step(t, H, u)
         t3 = clock()
         times["arc"].append(t1 - t0)
-        times["  of it (27), (28)"].append(spent[0])
+        times["(27), (28)"].append(spent[0])
         times["diagnostics"].append(t2 - t1)
         times["plant"].append(t3 - t2)
     return times
@@ -151,14 +154,21 @@ def main(argv: list[str] | None = None) -> None:
     substeps = {} if args.diff_substeps is None else {"diff_substeps": args.diff_substeps}
     overrides = assignments(parser, "--set", args.set, arc, substeps)
     best: dict[str, tuple[float, float]] = {}
+    shares = []  # the differentiators' share of the ARC step, within each run
     for _ in range(args.repeat):
-        for part, values in timed_run(args.stop, overrides).items():
+        times = timed_run(args.stop, overrides)
+        shares.append(statistics.median(times["(27), (28)"]) / statistics.median(times["arc"]))
+        for part, values in times.items():
             median, mean = statistics.median(values) * 1e6, statistics.fmean(values) * 1e6
             if part not in best or median < best[part][0]:
                 best[part] = (median, mean)
     print(f"per 1 ms step, best median of {args.repeat} runs of {args.stop} s [us]:")
     for part, (median, mean) in best.items():
         print(f"  {part:12s} median {median:6.1f}  mean {mean:6.1f}")
+    print(
+        f"  (27), (28) in the ARC step, median over median within each run: "
+        f"{100 * min(shares):.0f}-{100 * max(shares):.0f} %"
+    )
     profile(args.stop, args.top, overrides)
     wall = min(plain_run(args.stop, overrides) for _ in range(args.repeat))
     print(f"monolithic RTF (no timers), best of {args.repeat}: {args.stop / wall:.2f}")

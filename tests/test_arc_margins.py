@@ -84,9 +84,9 @@ def test_twice_the_bulk_modulus_does_not_make_the_default_chatter() -> None:
 
 # Jacobi / Gauss-Seidel M_e with the learned predictor and the delay margin, over 0-3 s with the
 # start: the criterion's 1.5 (over 77 plants within 2 % of Table 1, the nominal one among them,
-# 0.79-1.44 on c_f = 0 and 1.01-1.07 on c_f = 100; without the margin the slow true-friction
-# start reaches 2.12 on the nominal plant, its first break-aways from stiction, and about half
-# of the 77 are above 1.5: docs/deviations.md, "The ARC in Jacobi hosts")
+# 0.80-1.42 on c_f = 0 and 1.01-1.07 on c_f = 100; without the margin the slow true-friction
+# start's first break-aways from stiction put 36 of the 77 above 1.5, up to 2.90:
+# docs/deviations.md, "The ARC in Jacobi hosts")
 DELAY_RATIO = 1.5
 
 
@@ -105,19 +105,30 @@ def test_one_sample_of_delay_with_the_learned_predictor_keeps_the_gauss_seidel_e
 def test_without_the_delay_margin_the_slow_true_friction_start_loses_the_criterion(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """The law's nominal g2 as Table 2 gives it at one step of loop delay: the first
-    break-aways from stiction of the slow start take M_e beyond 1.5 times Gauss-Seidel's."""
-    gs = run({}, {}, "gs", 0.0, DELAY_STOP)
+    """Five plants within 2 % of Table 1's k_t (k_t x 0.98, 0.99, 1, 1.01, 1.02), slow c_f = 0:
+    with the delay margin every one holds the 1.5 times Gauss-Seidel's M_e; with the law's
+    nominal g2 as Table 2 gives it at one step of loop delay, the first break-aways from
+    stiction take some of them beyond it (measured: 2 of the 5, at 2.04 and 1.96; of the 77
+    near-nominal plants of ``scripts/arc_margins.py --only draws``, with the margin set to 1,
+    36). Which plants fail is a draw of the start; that some do is the margin's reason."""
+    k_t = arc_margins._PLANT_DEFAULTS["k_t"]
+    plants = [{"k_t": k_t * f} for f in (0.98, 0.99, 1.0, 1.01, 1.02)]
+    gs = [run({}, plant, "gs", 0.0, DELAY_STOP)["max_deg"] for plant in plants]
+
+    def ratios() -> list[float]:
+        jacobi = [run({}, plant, "jacobi", 0.0, DELAY_STOP)["max_deg"] for plant in plants]
+        return [j / g for j, g in zip(jacobi, gs, strict=True)]
+
+    assert max(ratios()) <= DELAY_RATIO
     monkeypatch.setattr(ArcController, "DELAY_GAIN_MARGIN", 1.0)
-    jacobi = run({}, {}, "jacobi", 0.0, DELAY_STOP)
-    assert jacobi["max_deg"] > DELAY_RATIO * gs["max_deg"]
+    assert max(ratios()) > DELAY_RATIO
 
 
 def test_the_start_on_thirty_percent_more_friction_holds_through_the_readback() -> None:
     """The margins sweep's slow Jacobi cell friction (B, tau_c0, tau_s0) x 1.3 over its start
     (its maximum falls in 0-0.5 s: the first break-aways from stiction), in the FMUs' loop: the
     delay found from the readback, then the learned predictor and the delay margin. Within
-    twice the nominal Gauss-Seidel 0.0402 deg, and no chattering over 0-3 s (the start alone
+    twice the nominal Gauss-Seidel 0.0396 deg, and no chattering over 0-3 s (the start alone
     is above the run's mean: 0.049 V over 0-0.5 s). With the gain estimate learning the margin
     away (its regressor on the law's c-times g2) and kappa2 as Table 2's it reached 0.184 deg."""
     core = ArcController(**SCENARIOS["slow"])
@@ -126,7 +137,7 @@ def test_the_start_on_thirty_percent_more_friction_holds_through_the_readback() 
     record = run_closed_loop(plant, loop, DELAY_STOP, order="jacobi", readback=True)
     m = tracking_metrics(record["theta_true"] - record["theta_ref"], record["u"])
     assert loop.delay == 1
-    assert m["max_deg"] <= 2.0 * 0.0402
+    assert m["max_deg"] <= 2.0 * 0.0396
     assert m["chattering_v"] <= CHATTER_LIMIT_V
 
 
@@ -174,7 +185,7 @@ def test_the_study_scripts_run_on_a_tiny_horizon(capsys, tmp_path: Path) -> None
     out = capsys.readouterr().out
     assert "stable plant-gain factors" in out and "slow c_f=100" in out
     assert "Jacobi through the readback / Gauss-Seidel M_e on 17 plants k_t" in out
-    assert "Jacobi through the readback, as the FMUs" in out
+    assert "Jacobi through the readback, as the FMUs run them" in out
     assert "k_t x2, estimate, gamma_g2 0.1 (default)" in out and png.stat().st_size > 0
     arc_noise_paths.main(["--stop", "0.05"])
     assert "d1_rate" in capsys.readouterr().out
